@@ -1,0 +1,177 @@
+"""The ``ft-formation`` command: offline runs, scenario checks, reports, live faults.
+
+Exit codes: 0 success, 1 a run or check that failed, 2 bad input (one line on stderr
+naming the file, the key and what is wrong).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import time
+
+from ft_formation.core.errors import ConfigError
+
+
+def _load(path: str):
+    from ft_formation.core.scenario import load_scenario
+    return load_scenario(path)
+
+
+def _tau(scenario):
+    """Return the artificial delay law tau(stamp) of the scenario's links, if deterministic."""
+    delay = scenario.link.delay
+    kind = delay.get('type', 'none')
+    if kind == 'none':
+        return lambda s: 0.0
+    if kind == 'constant':
+        value = float(delay['value'])
+        return lambda s: value
+    if kind == 'function':
+        from ft_formation.core.expr import TimeFunction
+        return TimeFunction(delay['expr'])
+    return None  # random delays: only 'delay >= 0' can be checked
+
+
+def cmd_simulate(args) -> int:
+    """Run a scenario offline and write summary.json and formation.png."""
+    from ft_formation.core.engine import simulate
+    from ft_formation.report.summary import format_headline, write_summary
+    scenario = _load(args.scenario)
+    out = Path(args.out or f'runs/{scenario.name}-offline')
+    out.mkdir(parents=True, exist_ok=True)
+    last = [0.0]
+
+    def progress(t, total):
+        if time.monotonic() - last[0] > 2.0:
+            last[0] = time.monotonic()
+            print(f'  t = {t:6.1f} / {total:.1f} s', flush=True)
+
+    print(f'simulating {scenario.name!r} offline ({scenario.n_agents} agents, '
+          f'{args.duration or scenario.duration} s)', flush=True)
+    trace = simulate(scenario, duration=args.duration, progress=progress)
+    summary = write_summary(trace, out, tau=_tau(scenario),
+                            extra={'scenario': str(Path(args.scenario).resolve())})
+    print(format_headline(summary))
+    print(f'wrote {out}/summary.json and {out}/formation.png')
+    return 0
+
+
+def cmd_check(args) -> int:
+    """Load and validate a scenario, print what was checked."""
+    scenario = _load(args.scenario)
+    report = {'scenario': scenario.name, 'agents': scenario.n_agents,
+              'modes': len(scenario.graphs), 'gains': scenario.controller.gains_source,
+              'gain_check': scenario.controller.check}
+    print(json.dumps(report, indent=2, default=float))
+    return 0
+
+
+def cmd_info(args) -> int:
+    """Print ``name n_agents duration`` of a scenario on one line (for shell scripts)."""
+    scenario = _load(args.scenario)
+    print(scenario.name, scenario.n_agents, args.duration or scenario.duration)
+    return 0
+
+
+def cmd_show(args) -> int:
+    """Print the headline metrics of a summary.json."""
+    from ft_formation.report.summary import format_headline
+    with open(args.summary, encoding='utf-8') as stream:
+        print(format_headline(json.load(stream)))
+    return 0
+
+
+def cmd_report(args) -> int:
+    """Build summary.json and formation.png from a recorded bag."""
+    from ft_formation.report.bag import trace_from_bag
+    from ft_formation.report.summary import format_headline, write_summary
+    scenario = _load(args.scenario)
+    n_ticks = int(round(scenario.duration / scenario.dt)) + 1
+    trace = trace_from_bag(args.bag, scenario.name, range(1, scenario.n_agents + 1),
+                           scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
+    out = Path(args.out or Path(args.bag).parent)
+    summary = write_summary(trace, out, tau=_tau(scenario))
+    print(format_headline(summary))
+    return 0
+
+
+def cmd_fault(args) -> int:
+    """Publish one live fault command (what ``ros2 topic pub --once`` would do)."""
+    import rclpy
+    from ft_formation import schemas
+    from ft_formation.ros.qos import message_class, qos_for
+    rclpy.init()
+    node = rclpy.create_node('ft_formation_fault_cli')
+    try:
+        pub = node.create_publisher(message_class('fault_command'),
+                                    schemas.topic('fault_command'), qos_for('fault_command'))
+        deadline = time.monotonic() + args.wait
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if pub.get_subscription_count() == 0:
+            print('error: no fault_injector is listening on '
+                  f'{schemas.topic("fault_command")}', file=sys.stderr)
+            return 1
+        msg = message_class('fault_command')()
+        msg.data = ' '.join(args.command)
+        pub.publish(msg)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        print(f'sent: {msg.data}')
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``ft-formation``."""
+    parser = argparse.ArgumentParser(prog='ft-formation', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    p = sub.add_parser('simulate', help='run a scenario offline')
+    p.add_argument('scenario')
+    p.add_argument('--out', help='output directory (default runs/<name>-offline)')
+    p.add_argument('--duration', type=float, help='override the scenario duration (s)')
+    p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser('check', help='validate a scenario and its gains')
+    p.add_argument('scenario')
+    p.set_defaults(func=cmd_check)
+    p = sub.add_parser('info', help="print 'name n_agents duration' of a scenario")
+    p.add_argument('scenario')
+    p.add_argument('--duration', type=float)
+    p.set_defaults(func=cmd_info)
+    p = sub.add_parser('show', help='print the headline metrics of a summary.json')
+    p.add_argument('summary')
+    p.set_defaults(func=cmd_show)
+    p = sub.add_parser('report', help='summary and plot of a recorded bag')
+    p.add_argument('bag')
+    p.add_argument('--scenario', required=True)
+    p.add_argument('--out')
+    p.set_defaults(func=cmd_report)
+    p = sub.add_parser('fault', help="send a live fault command, e.g. 'agent=2 channel=1 "
+                                     "type=loe value=0.5 start=now'")
+    p.add_argument('command', nargs='+')
+    p.add_argument('--wait', type=float, default=5.0, help='seconds to wait for the injector')
+    p.set_defaults(func=cmd_fault)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of ``ft-formation``."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    except FileNotFoundError as err:
+        print(f'error: {err.filename}: file not found', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,177 @@
+"""One agent's control period, shared by the ROS agent node and the offline engine.
+
+The order of one period follows DESIGN.md: inbox (link model), measurement, observer
+update, controller (seed 000, Eq. (7) with the feed-forward of Eq. (14) and the observer's
+fault compensation), actuator fault, plant step, and the sample neighbours need.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ft_formation import schemas
+from ft_formation.core.controller import FormationController
+from ft_formation.core.faults import ActuatorFaults, fault_from_spec
+from ft_formation.core.observer import make_observer
+from ft_formation.core.plant import LinearPlant
+
+
+@dataclass
+class StepResult:
+    """What one control period produced.
+
+    Attributes
+    ----------
+    tick : int
+        Control period index k; the period starts at ``t = k * dt``.
+    t : float
+        Scenario time of the measurement (the stamp of ``output``).
+    output : ndarray
+        ``xi_i = x_hat_i - h_i`` at ``t``: what neighbours need for Eq. (7) of seed 000.
+    telemetry_names, telemetry_values : list of str, ndarray
+        The labelled telemetry vector of ``msg_schemas/agent_telemetry.yaml``.
+    """
+
+    tick: int
+    t: float
+    output: np.ndarray
+    telemetry_names: list
+    telemetry_values: np.ndarray
+
+
+class AgentCore:
+    """Agent ``index`` (0-based) of a scenario: plant, observer, controller, faults, inbox.
+
+    Parameters
+    ----------
+    scenario : ft_formation.core.scenario.Scenario
+        The loaded, validated scenario.
+    index : int
+        0-based agent index (agent id ``index + 1``).
+    """
+
+    def __init__(self, scenario, index: int):
+        self.scenario = scenario
+        self.index = int(index)
+        self.agent_id = self.index + 1
+        model = scenario.model
+        self.dt = scenario.dt
+        self.n, self.q = model.n, model.q
+        self.plant = LinearPlant(model.A, model.B, model.C, model.Cy,
+                                 x0=scenario.x0[self.index], dt=self.dt)
+        obs = scenario.observer
+        self.observer = make_observer(obs.kind, model.A, model.B, model.Cy, self.dt,
+                                      **obs.params)
+        self.observer.reset(np.array(scenario.x0[self.index], dtype=float))
+        ctrl = scenario.controller
+        self.controller = FormationController(model.A, model.B, ctrl.K1, ctrl.K2,
+                                              compensate=obs.compensate)
+        self.fault_on_feedforward = bool(ctrl.fault_on_feedforward)
+        self.faults = ActuatorFaults(self.q)
+        self.set_faults([s for s in scenario.faults if int(s['agent']) == self.agent_id])
+        self.offset = scenario.offsets[self.index]
+        self.reference = scenario.reference
+        self.disturbance = (scenario.disturbance[self.index]
+                            if scenario.disturbance is not None else None)
+        # The receiver owns the link model of every possible in-neighbour (DESIGN.md:
+        # delay measured from the sender's stamp, loss, hold-last).
+        self.links = {j: scenario.link.make_link(j, self.index, scenario.seed)
+                      for j in range(scenario.n_agents) if j != self.index}
+        # Own xi history by tick: Eq. (7) pairs xi_j(s) with xi_i(s) at the sender's stamp.
+        max_age = scenario.link.max_age or (scenario.link.max_delay() + 1.0)
+        self._history_len = int(np.ceil((max_age + scenario.link.max_delay()) / self.dt)) + 4
+        self._history = np.full((self._history_len, self.n), np.nan)
+        self.mode = scenario.initial_mode
+        self.graph = scenario.graphs[self.mode]
+        self._u_prev = np.zeros(self.q)
+        self.tick = 0
+
+    # ----------------------------------------------------------------- inputs
+    def set_mode(self, mode: int) -> None:
+        """Switch to topology mode ``mode`` (0-based)."""
+        self.mode = int(mode)
+        self.graph = self.scenario.graphs[self.mode]
+
+    def set_faults(self, specs) -> None:
+        """Replace this agent's actuator faults by ``specs`` (validated fault specs)."""
+        faults = []
+        for spec in specs:
+            _, channel, fault = fault_from_spec(spec, self.q, seed=self.scenario.seed)
+            faults.append((channel, fault))
+        self.faults.replace(faults)
+
+    def in_neighbours(self) -> list:
+        """Return ``[(j, a_ij)]`` (0-based) of the mode in force."""
+        return self.graph.in_neighbours(self.index)
+
+    def receive(self, sender: int, stamp: float, seq: int, payload) -> bool:
+        """Offer a neighbour sample to its link; False if the link is not active now.
+
+        Links follow the topology: a sample from an agent that is not an in-neighbour in
+        the current mode is not transmitted (and not counted).
+        """
+        if sender == self.index or sender not in self.links:
+            return False
+        if self.graph.adjacency[self.index, sender] <= 0.0:
+            return False
+        self.links[sender].offer(float(stamp), int(seq), np.asarray(payload, dtype=float))
+        return True
+
+    # ------------------------------------------------------------------- step
+    def step(self) -> StepResult:
+        """Run one control period and advance the plant by ``dt``."""
+        k = self.tick
+        t = k * self.dt
+        y = self.plant.output()
+        if k > 0:
+            self.observer.update(self._u_prev, y)
+        x_hat = np.asarray(self.observer.x_hat, dtype=float)
+        f_hat = np.asarray(self.observer.f_hat, dtype=float)
+        h = self.offset(t)
+        r = self.reference(t)
+        xi = x_hat - h
+        self._history[k % self._history_len] = xi
+        consensus, used = [], {}
+        for j, a_ij in self.in_neighbours():
+            sample = self.links[j].latest(t)
+            if sample is None:
+                continue
+            own = self._own_xi(sample.stamp)
+            if own is None:
+                continue
+            consensus.append((a_ij, own, sample.payload))
+            used[j + 1] = sample.stamp
+        psi = self.controller.psi(h, self.offset.derivative(t), r, self.reference.derivative(t))
+        if self.fault_on_feedforward:
+            u_cmd = self.controller.command(self.mode, x_hat - h - r, consensus, psi, f_hat)
+            u = self.faults.apply(u_cmd, t)
+        else:
+            # Seed 000, Eq. (7) literally: psi_i bypasses the actuator fault.
+            u_fb = self.controller.command(self.mode, x_hat - h - r, consensus,
+                                           np.zeros(self.q), f_hat)
+            u_cmd = u_fb + psi
+            u = self.faults.apply(u_fb, t) + psi
+        w = self.disturbance(t) if self.disturbance is not None else None
+        x = self.plant.x.copy()
+        self.plant.step(u, w)
+        self._u_prev = u_cmd
+        self.tick = k + 1
+        names, values = self._telemetry(k, x, x_hat, h, r, u_cmd, u, f_hat, used)
+        return StepResult(k, t, xi, names, values)
+
+    def _own_xi(self, stamp: float):
+        """Return this agent's xi at a neighbour's stamp (tick-aligned), or None."""
+        k = int(round(stamp / self.dt))
+        if k > self.tick or self.tick - k >= self._history_len or k < 0:
+            return None
+        value = self._history[k % self._history_len]
+        return None if np.isnan(value[0]) else value
+
+    def _telemetry(self, k, x, x_hat, h, r, u_cmd, u, f_hat, used):
+        names = schemas.labels('agent_telemetry', {'n': self.n, 'q': self.q}, tuple(used))
+        values = np.concatenate([
+            [k, self.mode + 1], x, x_hat, h, r, u_cmd, u, u - u_cmd, f_hat,
+            list(used.values())])
+        return names, values

@@ -1,0 +1,70 @@
+"""Offline engine: the same agent objects, one process, an in-memory bus.
+
+The bus applies nothing itself: every sample goes to the receiver's own link model
+(:mod:`ft_formation.core.channel`), exactly as in a ROS run; the switching path and the
+fault schedule come from the same seeded models the topology manager and the fault
+injector use. A run is therefore deterministic for a given scenario seed.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ft_formation.core.agent import AgentCore
+from ft_formation.core.trace import TraceBuilder
+
+
+def switching_path(scenario):
+    """Return the topology sample path of a scenario (the topology manager's too)."""
+    rng = np.random.default_rng([int(scenario.seed), 0x5EED])
+    return scenario.switching.sample_path(scenario.duration + 1.0, rng,
+                                          initial=scenario.initial_mode)
+
+
+def simulate(scenario, duration: float | None = None, progress=None):
+    """Run a scenario offline and return its :class:`~ft_formation.core.trace.Trace`.
+
+    Parameters
+    ----------
+    scenario : ft_formation.core.scenario.Scenario
+        Loaded scenario.
+    duration : float, optional
+        Override of ``scenario.duration`` (s).
+    progress : callable, optional
+        Called as ``progress(t, duration)`` about once per simulated second.
+    """
+    duration = scenario.duration if duration is None else float(duration)
+    n_ticks = int(round(duration / scenario.dt)) + 1
+    agents = [AgentCore(scenario, i) for i in range(scenario.n_agents)]
+    path = switching_path(scenario)
+    builder = TraceBuilder(scenario.name, [a.agent_id for a in agents], scenario.model.n,
+                           scenario.model.q, scenario.dt, n_ticks)
+    every = max(1, int(round(1.0 / scenario.dt)))
+    started = time.perf_counter()
+    for k in range(n_ticks):
+        t = k * scenario.dt
+        mode = path.mode_at(t)
+        outputs = []
+        for agent in agents:
+            if agent.mode != mode:
+                agent.set_mode(mode)
+            result = agent.step()
+            builder.add(agent.agent_id, result.telemetry_names, result.telemetry_values)
+            outputs.append((agent.index, result))
+        # Deliver after every agent stepped: a sample stamped t is usable from t + dt on,
+        # as in a ROS run where transport takes a few milliseconds.
+        for sender, result in outputs:
+            for receiver in agents:
+                if receiver.index != sender:
+                    receiver.receive(sender, result.t, result.tick, result.output)
+        if progress is not None and k % every == 0:
+            progress(t, duration)
+    links = {f'{j + 1}->{a.agent_id}': link.stats.as_dict()
+             for a in agents for j, link in a.links.items() if link.stats.sent}
+    switches = [(float(tt), int(m) + 1) for tt, m in zip(path.times, path.modes)
+                if tt <= duration]
+    return builder.build(links=links, switches=switches, meta={
+        'source': 'offline', 'seed': int(scenario.seed), 'duration': duration,
+        'wall_time_s': time.perf_counter() - started})

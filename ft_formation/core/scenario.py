@@ -1,0 +1,1077 @@
+"""
+Load and validate a scenario file: one experiment for the ROS run and the offline engine.
+
+A scenario (YAML, format documented key by key in ``params/README.md``) describes the
+agents and their model, the formation offsets ``h_i(t)`` and centre ``r(t)``, the
+communication graphs and their switching law, the link delay and loss, the actuator
+faults, the observer and the controller with its gains. :func:`load_scenario` parses it
+with a safe YAML loader, validates every key and returns a :class:`Scenario`.
+
+Every problem raises :class:`ft_formation.core.errors.ConfigError` whose ``str()`` is one
+line ``FILE: KEY: MESSAGE``. ``KEY`` is a dotted path into the file; list positions in
+it count from 1 like agents and modes (``agents.initial_states[3]`` is agent 3's row,
+``graphs.modes[2]`` is mode 2), following the 1-based user convention of CONTRACT.md.
+Unknown keys are errors everywhere, so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import numbers
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from ft_formation.core import switching
+from ft_formation.core.channel import (BernoulliLoss, ConstantDelay, FunctionDelay,
+                                       GilbertElliottLoss, Link, NoDelay, NoLoss,
+                                       UniformDelay)
+from ft_formation.core.controller import feasibility_residual
+from ft_formation.core.errors import ConfigError, GainError
+from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
+from ft_formation.core.faults import fault_from_spec
+from ft_formation.core.gains import check_gains, design_default_gains
+from ft_formation.core.graph import Graph
+from ft_formation.core.observer import make_observer
+
+__all__ = ['AgentModel', 'ControllerConfig', 'LinkConfig', 'ObserverConfig', 'Scenario',
+           'load_scenario', 'scenario_from_dict']
+
+#: Spacing (s) of the time grid on which formation feasibility, disturbance and fault
+#: expressions are checked at load time.
+CHECK_STEP = 0.1
+#: Default allowed residual of seed 000, Eq. (15).
+DEFAULT_FEASIBILITY_TOL = 1e-6
+#: Slack allowed on the delay bound ``0 <= tau(t) <= max`` (floating-point noise).
+DELAY_BOUND_SLACK = 1e-9
+
+_TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
+             'graphs', 'switching', 'links', 'faults', 'observer', 'controller')
+_RESERVED = ('t', 'i', 'N', 'pi', 'e')
+
+
+# ------------------------------------------------------------------------ dataclasses
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class AgentModel:
+    """
+    Agent model of seed 000, Eq. (2) with ``Delta A = 0``.
+
+    ``x' = A x + B u^F + C omega``, ``y = Cy x``.
+
+    Attributes
+    ----------
+    A, B, C, Cy : numpy.ndarray
+        ``(n, n)``, ``(n, q)``, ``(n, nw)`` (disturbance input), ``(p, n)``; read-only.
+
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    Cy: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Return the state dimension."""
+        return int(self.A.shape[0])
+
+    @property
+    def q(self) -> int:
+        """Return the number of actuator channels."""
+        return int(self.B.shape[1])
+
+    @property
+    def nw(self) -> int:
+        """Return the disturbance dimension."""
+        return int(self.C.shape[1])
+
+    @property
+    def p(self) -> int:
+        """Return the measurement dimension."""
+        return int(self.Cy.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class LinkConfig:
+    """
+    Delay and loss model applied to every directed link.
+
+    Attributes
+    ----------
+    delay : dict
+        Normalised delay spec: ``{'type': 'none'}``, ``{'type': 'constant', 'value'}``,
+        ``{'type': 'uniform', 'max'}`` or ``{'type': 'function', 'expr', 'max',
+        'mu_bar'}``.
+    loss : dict
+        Normalised loss spec: ``{'type': 'none'}``, ``{'type': 'bernoulli', 'p'}`` or
+        ``{'type': 'gilbert_elliott', 'p_gb', 'p_bg', 'loss_good', 'loss_bad'}``.
+    max_age : float or None
+        Samples older than this (s) expire; None for no limit.
+
+    """
+
+    delay: dict
+    loss: dict
+    max_age: float | None
+
+    def delay_model(self):
+        """Build a fresh delay model object (``ft_formation.core.channel``)."""
+        kind = self.delay['type']
+        if kind == 'none':
+            return NoDelay()
+        if kind == 'constant':
+            return ConstantDelay(self.delay['value'])
+        if kind == 'uniform':
+            return UniformDelay(self.delay['max'])
+        return FunctionDelay(TimeFunction(self.delay['expr']), self.delay['max'])
+
+    def loss_model(self):
+        """Build a fresh loss model object (``ft_formation.core.channel``)."""
+        kind = self.loss['type']
+        if kind == 'none':
+            return NoLoss()
+        if kind == 'bernoulli':
+            return BernoulliLoss(self.loss['p'])
+        return GilbertElliottLoss(self.loss['p_gb'], self.loss['p_bg'],
+                                  self.loss['loss_good'], self.loss['loss_bad'])
+
+    def make_link(self, sender0: int, receiver0: int, seed: int) -> Link:
+        """
+        Build the link ``sender0 -> receiver0`` (0-based agents) with its own models.
+
+        Parameters
+        ----------
+        sender0, receiver0 : int
+            0-based agent indices.
+        seed : int
+            Run seed (keys the per-sample random numbers).
+
+        Returns
+        -------
+        ft_formation.core.channel.Link
+            A new link; each call builds new delay and loss objects.
+
+        """
+        return Link(sender0, receiver0, self.delay_model(), self.loss_model(),
+                    self.max_age, seed)
+
+    def max_delay(self) -> float:
+        """Return the largest delay (s) the delay model can produce."""
+        kind = self.delay['type']
+        if kind == 'none':
+            return 0.0
+        if kind == 'constant':
+            return float(self.delay['value'])
+        return float(self.delay['max'])
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverConfig:
+    """
+    Observer choice.
+
+    Attributes
+    ----------
+    kind : str
+        A kind accepted by ``ft_formation.core.observer.make_observer`` (``'eso'``,
+        ``'none'``, ...).
+    params : dict
+        Keyword parameters for ``make_observer`` (e.g. ``fault_noise``).
+    compensate : bool
+        Subtract the fault estimate ``f_hat`` from the command.
+
+    """
+
+    kind: str
+    params: dict
+    compensate: bool
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerConfig:
+    """
+    Controller of seed 000, Eq. (7), with checked gains.
+
+    Attributes
+    ----------
+    kind : str
+        ``'seed000'``.
+    K1, K2 : list of numpy.ndarray
+        One ``(q, n)`` tracking and consensus gain per mode (read-only).
+    gains_source : str
+        ``'scenario'`` (given in the file) or ``'default_design'``.
+    check : dict
+        Report of ``ft_formation.core.gains.check_gains`` (plus the vertices used under
+        ``'effectiveness_vertices'``).
+    fault_on_feedforward : bool
+        True: the actuator fault also scales ``psi``; False: seed 000, Eq. (7) literally
+        (``psi`` bypasses the fault).
+
+    """
+
+    kind: str
+    K1: list
+    K2: list
+    gains_source: str
+    check: dict
+    fault_on_feedforward: bool
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """
+    A validated scenario; see ``params/README.md`` for the file format.
+
+    Indices are 0-based here (``initial_mode``, list positions); fault specs keep the
+    user's 1-based ``agent`` and ``channel``.
+    """
+
+    name: str
+    file: str
+    description: str
+    duration: float
+    rate: float
+    dt: float
+    seed: int
+    n_agents: int
+    model: AgentModel
+    x0: np.ndarray
+    offsets: list
+    reference: VectorFunction
+    disturbance: list | None
+    graphs: list
+    switching: Any
+    initial_mode: int
+    link: LinkConfig
+    faults: list
+    observer: ObserverConfig
+    controller: ControllerConfig
+    raw: dict = field(repr=False)
+
+    def laplacians(self) -> list[np.ndarray]:
+        """Return the Laplacian of every mode, in mode order."""
+        return [g.laplacian() for g in self.graphs]
+
+    def time_grid(self, step: float | None = None) -> np.ndarray:
+        """Return ``0, step, ..., duration`` (default step ``dt``)."""
+        return _grid(self.duration, self.dt if step is None else step)
+
+
+# ------------------------------------------------------------------------ YAML reading
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that rejects duplicate mapping keys."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False):
+    loader.flatten_mapping(node)
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            duplicate = key in seen
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, 'unhashable mapping key', key_node.start_mark) from None
+        if duplicate:
+            raise yaml.constructor.ConstructorError(
+                None, None, f'duplicate key {key!r}', key_node.start_mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                              _construct_mapping)
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError('<file>', f'cannot read: {exc}') from None
+    try:
+        # Same construction rules as yaml.safe_load (SafeLoader), plus duplicate-key errors.
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (safe loader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
+        where = f'line {mark.line + 1}, column {mark.column + 1}: ' if mark else ''
+        problem = getattr(exc, 'problem', None) or str(exc)
+        context = getattr(exc, 'context', None)
+        text = f'{where}{problem}' + (f' ({context})' if context else '')
+        raise ConfigError('<yaml>', f'invalid YAML: {text}') from None
+
+
+# ------------------------------------------------------------------------ primitives
+def _key(parent: str, child: str | int) -> str:
+    """Join a dotted key; ints are 0-based positions shown 1-based."""
+    if isinstance(child, int):
+        return f'{parent}[{child + 1}]'
+    return f'{parent}.{child}' if parent else child
+
+
+def _mapping(value: Any, key: str, allowed: Sequence[str],
+             required: Sequence[str] = ()) -> dict:
+    if not isinstance(value, Mapping):
+        raise ConfigError(key or '<root>',
+                          f'expected a mapping, got {_type_name(value)}')
+    for name in value:
+        if not isinstance(name, str):
+            raise ConfigError(_key(key, str(name)), 'keys must be strings')
+        if name not in allowed:
+            raise ConfigError(_key(key, name),
+                              f'unknown key; expected one of {", ".join(allowed)}')
+    for name in required:
+        if name not in value:
+            raise ConfigError(_key(key, name), 'missing required key')
+    return dict(value)
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return 'nothing (null)'
+    if isinstance(value, bool):
+        return f'a boolean ({value})'
+    if isinstance(value, str):
+        return f'a string ({value!r})'
+    if isinstance(value, Mapping):
+        return 'a mapping'
+    if isinstance(value, (list, tuple)):
+        return f'a list of {len(value)}'
+    return type(value).__name__
+
+
+def _float(value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False) -> float:
+    """Return a finite float in the given range (numeric strings such as '1e-6' accepted)."""
+    if isinstance(value, bool) or value is None:
+        raise ConfigError(key, f'expected a number, got {_type_name(value)}')
+    if isinstance(value, str):
+        # PyYAML (YAML 1.1) reads '1e-6' (no dot) as a string; accept it as a number.
+        try:
+            number = float(value)
+        except ValueError:
+            raise ConfigError(key, f'expected a number, got {_type_name(value)}') from None
+    elif isinstance(value, numbers.Real):
+        number = float(value)
+    else:
+        raise ConfigError(key, f'expected a number, got {_type_name(value)}')
+    if not math.isfinite(number):
+        raise ConfigError(key, f'not a finite number ({number})')
+    if lo is not None and (number <= lo if lo_open else number < lo):
+        raise ConfigError(key, f'must be {">" if lo_open else ">="} {lo:g}, got {number:g}')
+    if hi is not None and number > hi:
+        raise ConfigError(key, f'must be <= {hi:g}, got {number:g}')
+    return number
+
+
+def _int(value: Any, key: str, *, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ConfigError(key, f'expected an integer, got {_type_name(value)}')
+    value = int(value)
+    if lo is not None and value < lo:
+        raise ConfigError(key, f'must be >= {lo}, got {value}')
+    if hi is not None and value > hi:
+        raise ConfigError(key, f'must be <= {hi}, got {value}')
+    return value
+
+
+def _bool(value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(key, f'expected true or false, got {_type_name(value)}')
+    return value
+
+
+def _str(value: Any, key: str, choices: Sequence[str] | None = None) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(key, f'expected a string, got {_type_name(value)}')
+    if choices is not None and value not in choices:
+        raise ConfigError(key, f'unknown value {value!r}; expected one of {", ".join(choices)}')
+    return value
+
+
+def _list(value: Any, key: str, length: int | None = None, what: str = 'entries') -> list:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(key, f'expected a list, got {_type_name(value)}')
+    if length is not None and len(value) != length:
+        raise ConfigError(key, f'expected {length} {what}, got {len(value)}')
+    return list(value)
+
+
+def _vector(value: Any, key: str, length: int | None = None) -> np.ndarray:
+    items = _list(value, key, length, 'numbers')
+    return np.array([_float(v, _key(key, k)) for k, v in enumerate(items)], dtype=float)
+
+
+def _matrix(value: Any, key: str, rows: int | None = None, cols: int | None = None,
+            symbol: str = '') -> np.ndarray:
+    """Read a list of rows; shape errors name the expected shape."""
+    r = '?' if rows is None else str(rows)
+    c = '?' if cols is None else str(cols)
+    label = f' {symbol}' if symbol else ''
+    want = f'expected a {r}x{c} matrix{label} (a list of {r} rows of {c} numbers)'
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ConfigError(key, f'{want}, got {_type_name(value)}')
+    if rows is not None and len(value) != rows:
+        raise ConfigError(key, f'{want}, got {len(value)} rows')
+    out = []
+    width = cols
+    for i, row in enumerate(value):
+        if not isinstance(row, (list, tuple)):
+            raise ConfigError(_key(key, i), f'{want}; row is {_type_name(row)}')
+        if width is None:
+            width = len(row)
+            c = str(width)
+            want = f'expected a {r}x{c} matrix{label} (a list of {r} rows of {c} numbers)'
+        if len(row) != width or width == 0:
+            raise ConfigError(_key(key, i), f'{want}; row has {len(row)} numbers')
+        out.append([_float(v, f'{_key(key, i)}[{j + 1}]') for j, v in enumerate(row)])
+    return np.array(out, dtype=float)
+
+
+def _grid(duration: float, step: float) -> np.ndarray:
+    count = int(math.floor(duration / step + 1e-9))
+    grid = np.arange(count + 1, dtype=float) * step
+    if duration - grid[-1] > 1e-9:
+        grid = np.append(grid, duration)
+    return grid
+
+
+def _expr_error(key: str, exc: Exception) -> ConfigError:
+    return ConfigError(key, str(exc))
+
+
+def _time_vector(sources: Any, key: str, size: int,
+                 constants: Mapping[str, float]) -> VectorFunction:
+    items = _list(sources, key, size, 'expressions')
+    for k, src in enumerate(items):
+        if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
+            raise ConfigError(_key(key, k),
+                              f'expected an expression or a number, got {_type_name(src)}')
+    try:
+        return VectorFunction(items, constants)
+    except ExprError as exc:
+        # VectorFunction prefixes 'component k: '; point the key at the component.
+        text = str(exc)
+        if text.startswith('component '):
+            num, _, rest = text[len('component '):].partition(': ')
+            if num.isdigit():
+                raise ConfigError(f'{key}[{num}]', rest) from None
+        raise _expr_error(key, exc) from None
+
+
+def _per_agent_vectors(value: Any, key: str, n_agents: int, size: int,
+                       constants: Sequence[Mapping[str, float]]) -> list[VectorFunction]:
+    """Read one shared list of ``size`` expressions or one list per agent."""
+    items = _list(value, key)
+    if items and all(isinstance(v, (list, tuple)) for v in items):
+        _list(value, key, n_agents, 'per-agent lists (one per agent)')
+        return [_time_vector(items[i], _key(key, i), size, constants[i])
+                for i in range(n_agents)]
+    return [_time_vector(items, key, size, constants[i]) for i in range(n_agents)]
+
+
+def _check_finite_on(fn: VectorFunction, grid: np.ndarray, key: str, what: str) -> None:
+    for t in grid:
+        try:
+            val = fn(float(t))
+        except ExprError as exc:
+            raise ConfigError(key, f'{what}: {exc}') from None
+        if not np.all(np.isfinite(val)):
+            raise ConfigError(key, f'{what} is not finite at t={t:.2f} s: {val.tolist()}')
+
+
+# ------------------------------------------------------------------------ sections
+def _read_agents(data: Any, key: str) -> tuple[int, AgentModel, np.ndarray, Any]:
+    sec = _mapping(data, key, ('count', 'model', 'initial_states', 'disturbance'),
+                   ('count', 'model', 'initial_states'))
+    n_agents = _int(sec['count'], _key(key, 'count'), lo=1)
+    mkey = _key(key, 'model')
+    model = _mapping(sec['model'], mkey, ('A', 'B', 'C', 'Cy'), ('A', 'B'))
+    A = _matrix(model['A'], _key(mkey, 'A'), symbol='A')
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise ConfigError(_key(mkey, 'A'), f'A must be square, got {A.shape[0]}x{A.shape[1]}')
+    B = _matrix(model['B'], _key(mkey, 'B'), rows=n, symbol='B (n x q, n from A)')
+    if np.linalg.matrix_rank(B) < B.shape[1]:
+        raise ConfigError(_key(mkey, 'B'), 'B must have full column rank (seed 000, '
+                          'Assumption A2)')
+    C = (_matrix(model['C'], _key(mkey, 'C'), rows=n, symbol='C (n x nw)')
+         if 'C' in model else np.eye(n))
+    Cy = (_matrix(model['Cy'], _key(mkey, 'Cy'), cols=n, symbol='Cy (p x n)')
+          if 'Cy' in model else np.eye(n))
+    x0 = _matrix(sec['initial_states'], _key(key, 'initial_states'), rows=n_agents, cols=n,
+                 symbol=f'(N={n_agents} agents x n={n} states)')
+    return n_agents, AgentModel(_frozen(A), _frozen(B), _frozen(C), _frozen(Cy)), \
+        _frozen(x0), sec.get('disturbance')
+
+
+def _agent_constants(variables: Any, key: str, n_agents: int) -> list[dict[str, float]]:
+    """Evaluate ``formation.variables`` for each agent (in order; may use earlier ones)."""
+    if variables is None:
+        variables = {}
+    if not isinstance(variables, Mapping):
+        raise ConfigError(key, f'expected a mapping name: expression, got '
+                          f'{_type_name(variables)}')
+    out = []
+    for i in range(1, n_agents + 1):
+        consts: dict[str, float] = {'i': float(i), 'N': float(n_agents)}
+        for name, src in variables.items():
+            vkey = _key(key, str(name))
+            if not isinstance(name, str) or not name.isidentifier():
+                raise ConfigError(vkey, 'variable names must be identifiers')
+            if name in _RESERVED:
+                raise ConfigError(vkey, f'{name!r} is reserved ({", ".join(_RESERVED)})')
+            if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
+                raise ConfigError(vkey, f'expected an expression, got {_type_name(src)}')
+            try:
+                consts[name] = compile_expr(src, (), consts)()
+            except ExprError as exc:
+                raise ConfigError(vkey, f'for agent {i}: {exc}') from None
+        out.append(consts)
+    return out
+
+
+def _read_formation(data: Any, key: str, model: AgentModel, n_agents: int,
+                    grid: np.ndarray) -> tuple[list[VectorFunction], VectorFunction]:
+    sec = _mapping(data, key, ('variables', 'offsets', 'reference', 'feasibility_tolerance'),
+                   ('offsets', 'reference'))
+    consts = _agent_constants(sec.get('variables'), _key(key, 'variables'), n_agents)
+    okey = _key(key, 'offsets')
+    offsets = _per_agent_vectors(sec['offsets'], okey, n_agents, model.n, consts)
+    rkey = _key(key, 'reference')
+    reference = _time_vector(sec['reference'], rkey, model.n, {'N': float(n_agents)})
+    tol = _float(sec.get('feasibility_tolerance', DEFAULT_FEASIBILITY_TOL),
+                 _key(key, 'feasibility_tolerance'), lo=0.0)
+    # Seed 000, Eq. (15): B~ (h' + r' - A (h + r)) = 0 for every agent, checked on a grid.
+    _check_finite_on(reference, grid, rkey, 'reference')
+    for i, h in enumerate(offsets):
+        _check_finite_on(h, grid, okey, f'offset of agent {i + 1}')
+    for t in grid:
+        t = float(t)
+        r, rd = reference(t), reference.derivative(t)
+        hs = np.array([h(t) for h in offsets])
+        hds = np.array([h.derivative(t) for h in offsets])
+        if feasibility_residual(model.A, model.B, hs, hds, r, rd) <= tol:
+            continue
+        for i in range(n_agents):
+            res = feasibility_residual(model.A, model.B, hs[i], hds[i], r, rd)
+            if res > tol:
+                raise ConfigError(
+                    okey, f'infeasible formation for agent {i + 1} at t={t:.2f} s: '
+                    f'Eq. (15) residual {res:.3g} > {tol:g} '
+                    "(h and r must satisfy B~(h'+r'-A(h+r)) = 0)")
+    return offsets, reference
+
+
+def _read_graphs(data: Any, key: str, n_agents: int) -> list[Graph]:
+    sec = _mapping(data, key, ('modes',), ('modes',))
+    mkey = _key(key, 'modes')
+    modes = _list(sec['modes'], mkey)
+    if not modes:
+        raise ConfigError(mkey, 'at least one mode is required')
+    graphs = []
+    for m, entry in enumerate(modes):
+        ekey = _key(mkey, m)
+        spec = _mapping(entry, ekey, ('name', 'edges', 'laplacian', 'adjacency'))
+        given = [k for k in ('edges', 'laplacian', 'adjacency') if k in spec]
+        if len(given) != 1:
+            raise ConfigError(ekey, 'give exactly one of edges, laplacian, adjacency; got '
+                              f'{", ".join(given) or "none"}')
+        kind = given[0]
+        gkey = _key(ekey, kind)
+        name = _str(spec.get('name', f'mode{m + 1}'), _key(ekey, 'name'))
+        try:
+            if kind == 'edges':
+                graph = Graph.from_edges(n_agents, _edges(spec['edges'], gkey, n_agents), name)
+            else:
+                mat = _matrix(spec[kind], gkey, rows=n_agents, cols=n_agents,
+                              symbol=f'(N={n_agents} agents)')
+                graph = (Graph.from_laplacian(mat, name) if kind == 'laplacian'
+                         else Graph(mat, name))
+        except ValueError as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(gkey, str(exc)) from None
+        if not graph.has_spanning_tree():
+            raise ConfigError(ekey, f'mode {m + 1} ({name}) has no directed spanning tree '
+                              '(seed 000, Assumption A1)')
+        graphs.append(graph)
+    return graphs
+
+
+def _edges(value: Any, key: str, n_agents: int) -> list[tuple[int, int, float]]:
+    items = _list(value, key)
+    out = []
+    seen = set()
+    for k, edge in enumerate(items):
+        ekey = _key(key, k)
+        if not isinstance(edge, (list, tuple)) or len(edge) not in (2, 3):
+            raise ConfigError(ekey, 'expected [receiver, sender] or [receiver, sender, '
+                              f'weight] (agents 1..{n_agents}), got {edge!r}')
+        i = _int(edge[0], ekey + '[1]', lo=1, hi=n_agents)
+        j = _int(edge[1], ekey + '[2]', lo=1, hi=n_agents)
+        w = _float(edge[2], ekey + '[3]', lo=0.0, lo_open=True) if len(edge) == 3 else 1.0
+        if i == j:
+            raise ConfigError(ekey, f'self-loop at agent {i}')
+        if (i, j) in seen:
+            raise ConfigError(ekey, f'duplicate edge {i} <- {j}')
+        seen.add((i, j))
+        out.append((i - 1, j - 1, w))
+    return out
+
+
+_SWITCHING_KEYS = {
+    'sojourn_rates': ('rates_low', 'rates_high', 'h_ref', 'interpolation'),
+    'semi_markov': ('jump', 'sojourn'),
+    'markov': ('generator',),
+    'fixed': ('schedule',),
+}
+_SOJOURN_LAWS = {
+    'exponential': (switching.Exponential, ('rate',)),
+    'weibull': (switching.Weibull, ('shape', 'scale')),
+    'uniform': (switching.Uniform, ('low', 'high')),
+    'deterministic': (switching.Deterministic, ('value',)),
+}
+
+
+def _read_switching(data: Any, key: str, s: int) -> tuple[Any, int]:
+    if data is None:
+        data = {'law': 'fixed'}
+    if not isinstance(data, Mapping):
+        raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
+    if 'law' not in data:
+        raise ConfigError(_key(key, 'law'), 'missing required key')
+    kind = _str(data['law'], _key(key, 'law'), tuple(_SWITCHING_KEYS))
+    sec = _mapping(data, key, ('law', 'initial_mode') + _SWITCHING_KEYS[kind])
+    ikey = _key(key, 'initial_mode')
+    initial = _int(sec.get('initial_mode', 1), ikey, lo=1, hi=s) - 1
+
+    def square(name: str) -> np.ndarray:
+        if name not in sec:
+            raise ConfigError(_key(key, name), f'missing required key for law {kind!r}')
+        return _matrix(sec[name], _key(key, name), rows=s, cols=s,
+                       symbol=f'(s={s} modes, one row and column per graph mode)')
+
+    try:
+        if kind == 'sojourn_rates':
+            low, high = square('rates_low'), square('rates_high')
+            h_ref = _float(sec.get('h_ref', 1.0), _key(key, 'h_ref'), lo=0.0, lo_open=True)
+            interp = _str(sec.get('interpolation', 'ramp'), _key(key, 'interpolation'),
+                          switching.SojournRates.INTERPOLATIONS)
+            vkey = key
+            law_obj = switching.SojournRates(low, high, h_ref, interp)
+        elif kind == 'semi_markov':
+            jump = square('jump')
+            vkey = _key(key, 'jump')
+            laws = _sojourn_laws(sec.get('sojourn'), _key(key, 'sojourn'), s)
+            law_obj = switching.SemiMarkov(jump, laws)
+        elif kind == 'markov':
+            vkey = _key(key, 'generator')
+            law_obj = switching.Markov(square('generator'))
+        else:
+            skey = _key(key, 'schedule')
+            sched = sec.get('schedule', [[0.0, initial + 1]])
+            rows = _list(sched, skey)
+            if not rows:
+                raise ConfigError(skey, 'at least one [time, mode] entry is required')
+            times, modes = [], []
+            for k, row in enumerate(rows):
+                rkey = _key(skey, k)
+                if not isinstance(row, (list, tuple)) or len(row) != 2:
+                    raise ConfigError(rkey, f'expected [time, mode], got {row!r}')
+                times.append(_float(row[0], rkey + '[1]', lo=0.0))
+                modes.append(_int(row[1], rkey + '[2]', lo=1, hi=s) - 1)
+            if times[0] != 0.0:
+                raise ConfigError(_key(skey, 0), 'the schedule must start at time 0.0')
+            if any(b <= a for a, b in zip(times, times[1:])):
+                raise ConfigError(skey, 'times must be strictly increasing')
+            if 'initial_mode' in sec and modes[0] != initial:
+                raise ConfigError(ikey, f'initial_mode {initial + 1} differs from the '
+                                  f'schedule\'s first mode {modes[0] + 1}')
+            initial = modes[0]
+            vkey = skey
+            law_obj = switching.FixedSchedule(times, modes, n_modes=s)
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(vkey, str(exc)) from None
+    return law_obj, initial
+
+
+def _sojourn_laws(value: Any, key: str, s: int) -> list:
+    if value is None:
+        raise ConfigError(key, "missing required key for law 'semi_markov'")
+    items = _list(value, key, s, 'sojourn laws (one per mode)')
+    laws = []
+    for a, item in enumerate(items):
+        lkey = _key(key, a)
+        if not isinstance(item, Mapping) or 'law' not in item:
+            raise ConfigError(lkey, 'expected {law: exponential|weibull|uniform|'
+                              'deterministic, ...}')
+        name = _str(item['law'], _key(lkey, 'law'), tuple(_SOJOURN_LAWS))
+        cls, params = _SOJOURN_LAWS[name]
+        spec = _mapping(item, lkey, ('law',) + params, ('law',) + params)
+        args = [_float(spec[p], _key(lkey, p)) for p in params]
+        try:
+            laws.append(cls(*args))
+        except ValueError as exc:
+            raise ConfigError(lkey, str(exc)) from None
+    return laws
+
+
+_DELAY_KEYS = {'none': (), 'constant': ('value',), 'uniform': ('max',),
+               'function': ('expr', 'max', 'mu_bar')}
+_LOSS_KEYS = {'none': (), 'bernoulli': ('p',),
+              'gilbert_elliott': ('p_gb', 'p_bg', 'loss_good', 'loss_bad')}
+
+
+def _read_links(data: Any, key: str, duration: float, dt: float) -> LinkConfig:
+    sec = _mapping(data if data is not None else {}, key, ('delay', 'loss', 'max_age'))
+    dkey = _key(key, 'delay')
+    dspec = sec.get('delay', {'type': 'none'})
+    if not isinstance(dspec, Mapping) or 'type' not in dspec:
+        raise ConfigError(dkey, 'expected {type: none|constant|uniform|function, ...}')
+    dkind = _str(dspec['type'], _key(dkey, 'type'), tuple(_DELAY_KEYS))
+    dspec = _mapping(dspec, dkey, ('type',) + _DELAY_KEYS[dkind])
+    delay: dict[str, Any] = {'type': dkind}
+    if dkind == 'constant':
+        delay['value'] = _float(dspec.get('value'), _key(dkey, 'value'), lo=0.0)
+    elif dkind == 'uniform':
+        delay['max'] = _float(dspec.get('max'), _key(dkey, 'max'), lo=0.0)
+    elif dkind == 'function':
+        delay.update(_function_delay(dspec, dkey, duration, dt))
+    lkey = _key(key, 'loss')
+    lspec = sec.get('loss', {'type': 'none'})
+    if not isinstance(lspec, Mapping) or 'type' not in lspec:
+        raise ConfigError(lkey, 'expected {type: none|bernoulli|gilbert_elliott, ...}')
+    lkind = _str(lspec['type'], _key(lkey, 'type'), tuple(_LOSS_KEYS))
+    required = ('type', 'p') if lkind == 'bernoulli' else (
+        ('type', 'p_gb', 'p_bg') if lkind == 'gilbert_elliott' else ('type',))
+    lspec = _mapping(lspec, lkey, ('type',) + _LOSS_KEYS[lkind], required)
+    loss: dict[str, Any] = {'type': lkind}
+    defaults = {'loss_good': 0.0, 'loss_bad': 1.0}
+    for name in _LOSS_KEYS[lkind]:
+        loss[name] = _float(lspec.get(name, defaults.get(name)), _key(lkey, name),
+                            lo=0.0, hi=1.0)
+    if lkind == 'gilbert_elliott' and loss['p_gb'] + loss['p_bg'] <= 0.0:
+        raise ConfigError(lkey, 'p_gb and p_bg must not both be zero')
+    max_age = sec.get('max_age')
+    if max_age is not None:
+        max_age = _float(max_age, _key(key, 'max_age'), lo=0.0, lo_open=True)
+    config = LinkConfig(delay, loss, max_age)
+    if max_age is not None and max_age <= config.max_delay():
+        raise ConfigError(_key(key, 'max_age'), f'must exceed the largest delay '
+                          f'{config.max_delay():g} s, else every sample expires')
+    try:
+        config.make_link(0, 1, 0)
+    except ValueError as exc:
+        raise ConfigError(key, str(exc)) from None
+    return config
+
+
+def _function_delay(spec: Mapping, key: str, duration: float, dt: float) -> dict:
+    """Validate ``tau(t)`` against seed 000, Sec. 2.4: ``0 <= tau <= max``, ``|tau'| < 1``."""
+    ekey = _key(key, 'expr')
+    if 'expr' not in spec:
+        raise ConfigError(ekey, "missing required key for type 'function'")
+    src = spec['expr']
+    if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
+        raise ConfigError(ekey, f'expected an expression, got {_type_name(src)}')
+    try:
+        fn = TimeFunction(src)
+    except ExprError as exc:
+        raise _expr_error(ekey, exc) from None
+    grid = _grid(duration, dt)
+    try:
+        values = np.array([fn(float(t)) for t in grid])
+        slopes = np.abs(np.array([fn.derivative(float(t)) for t in grid]))
+    except ExprError as exc:
+        raise _expr_error(ekey, exc) from None
+    if not np.all(np.isfinite(values)) or not np.all(np.isfinite(slopes)):
+        k = int(np.flatnonzero(~(np.isfinite(values) & np.isfinite(slopes)))[0])
+        raise ConfigError(ekey, f'delay is not finite at t={grid[k]:.2f} s')
+    if 'max' in spec:
+        tau_max = _float(spec['max'], _key(key, 'max'), lo=0.0)
+    else:
+        tau_max = max(0.0, float(values.max()))
+    low = int(np.argmin(values))
+    if values[low] < -DELAY_BOUND_SLACK:
+        raise ConfigError(ekey, f'delay tau(t) = {values[low]:.4g} < 0 at t={grid[low]:.2f} s')
+    high = int(np.argmax(values))
+    if values[high] > tau_max + DELAY_BOUND_SLACK:
+        raise ConfigError(ekey, f'delay tau(t) = {values[high]:.4g} exceeds max {tau_max:g} '
+                          f'at t={grid[high]:.2f} s')
+    steep = int(np.argmax(slopes))
+    if slopes[steep] >= 1.0:
+        raise ConfigError(ekey, f"delay slope |tau'(t)| = {slopes[steep]:.3g} at "
+                          f't={grid[steep]:.2f} s is not < 1 (seed 000, Sec. 2.4 needs '
+                          "|tau'| <= mu_bar < 1)")
+    observed = float(slopes.max())
+    if 'mu_bar' in spec:
+        mu_bar = _float(spec['mu_bar'], _key(key, 'mu_bar'), lo=0.0)
+        if mu_bar >= 1.0:
+            raise ConfigError(_key(key, 'mu_bar'), f'must be < 1, got {mu_bar:g}')
+        if observed > mu_bar + 1e-6:
+            raise ConfigError(ekey, f"delay slope |tau'(t)| reaches {observed:.3g} > mu_bar "
+                              f'{mu_bar:g} at t={grid[steep]:.2f} s')
+    else:
+        mu_bar = observed
+    return {'expr': fn.source, 'max': tau_max, 'mu_bar': mu_bar}
+
+
+def _read_faults(data: Any, key: str, n_agents: int, q: int, seed: int,
+                 grid: np.ndarray) -> tuple[list[dict], list]:
+    """Validate the fault list; return (specs, [(agent0, channel0, fault)])."""
+    if data is None:
+        return [], []
+    items = _list(data, key)
+    specs, built = [], []
+    for k, spec in enumerate(items):
+        fkey = _key(key, k)
+        try:
+            agent0, channel0, fault = fault_from_spec(spec, q, seed)
+        except ValueError as exc:
+            raise ConfigError(fkey, str(exc)) from None
+        if agent0 >= n_agents:
+            raise ConfigError(fkey, f'agent: must be in 1..{n_agents}, got {agent0 + 1}')
+        if fault.kind in ('loe', 'bias') and isinstance(spec.get('value'), str):
+            try:
+                for t in grid:
+                    if not math.isfinite(fault.apply(1.0, float(t))):
+                        raise ConfigError(fkey, f'value is not finite at t={t:.2f} s')
+            except (ExprError, ValueError) as exc:
+                if isinstance(exc, ConfigError):
+                    raise
+                raise ConfigError(fkey, f'value: {exc}') from None
+        specs.append(dict(spec))
+        built.append((agent0, channel0, fault))
+    return specs, built
+
+
+def _effectiveness_vertices(built: list, n_agents: int, q: int, grid: np.ndarray) -> list:
+    """
+    Return the actuator-effectiveness vertices the gains must be checked at.
+
+    ``1.0`` (healthy), the scalar ``rho_min`` (every channel at the smallest
+    effectiveness that any fault can reach: constant or time-varying loss of
+    effectiveness over the run grid, ``rho_min`` of a failure distribution, seed 000,
+    Eq. (4)), and the scenario's own worst configuration (each faulted channel at its
+    own minimum, the others at 1) as an ``N q`` vector. A zero effectiveness (total loss,
+    like ``float``/``lock`` faults) cannot be compensated by any gain and is left out;
+    bias faults do not change the effectiveness.
+    """
+    worst = np.ones(n_agents * q)
+    for agent0, channel0, fault in built:
+        if fault.kind == 'loe':
+            active = [float(t) for t in grid if fault.active(float(t))]
+            rho = min((min(max(fault.effectiveness(t), 0.0), 1.0) for t in active),
+                      default=1.0)
+        elif fault.kind == 'failure_distribution':
+            rho = float(fault.rho_min)
+        else:
+            continue
+        if rho <= 0.0:
+            continue
+        idx = agent0 * q + channel0
+        worst[idx] = min(worst[idx], rho)
+    rho_min = float(worst.min())
+    if rho_min >= 1.0:
+        return [1.0]
+    return [1.0, rho_min, worst]
+
+
+def _param_value(value: Any, key: str) -> Any:
+    """Return numbers (and numeric strings) as checked floats, anything else unchanged."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, str)):
+        return value
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return value
+    return _float(value, key)
+
+
+def _read_observer(data: Any, key: str, model: AgentModel, dt: float) -> ObserverConfig:
+    if data is None:
+        data = {'type': 'none'}
+    if not isinstance(data, Mapping):
+        raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
+    if 'type' not in data:
+        raise ConfigError(_key(key, 'type'), 'missing required key')
+    kind = _str(data['type'], _key(key, 'type'))
+    compensate = _bool(data.get('compensate', kind != 'none'), _key(key, 'compensate'))
+    params = {}
+    for name, value in data.items():
+        if name in ('type', 'compensate'):
+            continue
+        if not isinstance(name, str):
+            raise ConfigError(_key(key, str(name)), 'keys must be strings')
+        params[name] = _param_value(value, _key(key, name))
+    try:
+        make_observer(kind, model.A, model.B, model.Cy, dt, **params)
+    except (GainError, ValueError, TypeError) as exc:
+        raise ConfigError(key, ' '.join(str(exc).split())) from None
+    return ObserverConfig(kind, params, compensate)
+
+
+def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]:
+    items = _list(value, key)
+    if items and all(isinstance(r, (list, tuple)) and r and
+                     all(isinstance(c, (list, tuple)) for c in r) for r in items):
+        _list(value, key, s, f'gain matrices (one per mode, s={s})')
+        return [_matrix(items[m], _key(key, m), rows=q, cols=n, symbol='(q x n)')
+                for m in range(s)]
+    mat = _matrix(value, key, rows=q, cols=n, symbol='(q x n)')
+    return [mat.copy() for _ in range(s)]
+
+
+def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph],
+                     vertices: list) -> ControllerConfig:
+    sec = _mapping(data if data is not None else {}, key,
+                   ('type', 'fault_on_feedforward', 'gains'))
+    kind = _str(sec.get('type', 'seed000'), _key(key, 'type'), ('seed000',))
+    ff = _bool(sec.get('fault_on_feedforward', True), _key(key, 'fault_on_feedforward'))
+    gkey = _key(key, 'gains')
+    gains = sec.get('gains', {'design': 'default'})
+    laps = [g.laplacian() for g in graphs]
+    s = len(graphs)
+    if isinstance(gains, Mapping) and 'design' in gains:
+        spec = _mapping(gains, gkey, ('design', 'q_weight', 'r_weight', 'coupling'))
+        _str(spec['design'], _key(gkey, 'design'), ('default',))
+        options: dict[str, Any] = {}
+        for name in ('q_weight', 'r_weight'):
+            if name in spec:
+                options[name] = _float(spec[name], _key(gkey, name), lo=0.0, lo_open=True)
+        if 'coupling' in spec:
+            ckey = _key(gkey, 'coupling')
+            options['coupling'] = (_vector(spec['coupling'], ckey, s)
+                                   if isinstance(spec['coupling'], (list, tuple))
+                                   else _float(spec['coupling'], ckey, lo=0.0))
+        source = 'default_design'
+        try:
+            K1s, K2s = design_default_gains(model.A, model.B, laps, effectiveness=vertices,
+                                            **options)
+        except ValueError as exc:
+            raise ConfigError(gkey, ' '.join(str(exc).split())) from None
+    else:
+        spec = _mapping(gains, gkey, ('K1', 'K2'), ('K1', 'K2'))
+        K1s = _gain_list(spec['K1'], _key(gkey, 'K1'), model.q, model.n, s)
+        K2s = _gain_list(spec['K2'], _key(gkey, 'K2'), model.q, model.n, s)
+        source = 'scenario'
+    # Gains are never trusted (DESIGN.md): always check, designed or given.
+    try:
+        report = check_gains(model.A, model.B, K1s, K2s, laps, vertices)
+    except ValueError as exc:
+        raise ConfigError(gkey, ' '.join(str(exc).split())) from None
+    report = dict(report)
+    report['effectiveness_vertices'] = [v if np.ndim(v) == 0 else np.asarray(v).tolist()
+                                        for v in vertices]
+    return ControllerConfig(kind, [_frozen(k) for k in K1s], [_frozen(k) for k in K2s],
+                            source, report, ff)
+
+
+# ------------------------------------------------------------------------ entry points
+def scenario_from_dict(data: Any, file: str | None = None) -> Scenario:
+    """
+    Validate an already-parsed scenario mapping and build the :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The scenario as parsed from YAML.
+    file : str, optional
+        Name used in error messages and stored as ``Scenario.file``.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ConfigError
+        On the first problem found, with ``file`` and the dotted key.
+
+    """
+    try:
+        return _build(data, file)
+    except ConfigError as exc:
+        raise (exc.with_file(file) if file else exc) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """
+    Load, validate and build the scenario in the YAML file ``path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The scenario file (format: ``params/README.md``).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ConfigError
+        ``str(err)`` is ``'FILE: KEY: MESSAGE'`` on one line; malformed YAML has key
+        ``'<yaml>'`` and the line number in the message.
+
+    """
+    path = Path(path)
+    try:
+        data = _read_yaml(path)
+    except ConfigError as exc:
+        raise exc.with_file(str(path)) from None
+    return scenario_from_dict(data, str(path))
+
+
+def _build(data: Any, file: str | None) -> Scenario:
+    top = _mapping(data, '', _TOP_KEYS, ('duration', 'rate', 'agents', 'formation',
+                                         'graphs'))
+    default_name = Path(file).stem if file else 'scenario'
+    name = _str(top.get('name', default_name), 'name')
+    description = _str(top.get('description', ''), 'description')
+    duration = _float(top['duration'], 'duration', lo=0.0, lo_open=True)
+    rate = _float(top['rate'], 'rate', lo=0.0, lo_open=True)
+    dt = 1.0 / rate
+    seed = _int(top.get('seed', 0), 'seed', lo=0)
+    n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents')
+    check_grid = _grid(duration, CHECK_STEP)
+    disturbance = None
+    if dist_spec is not None:
+        dkey = 'agents.disturbance'
+        consts = [{'i': float(i + 1), 'N': float(n_agents)} for i in range(n_agents)]
+        disturbance = _per_agent_vectors(dist_spec, dkey, n_agents, model.nw, consts)
+        for i, w in enumerate(disturbance):
+            _check_finite_on(w, check_grid, dkey, f'disturbance of agent {i + 1}')
+    offsets, reference = _read_formation(top['formation'], 'formation', model, n_agents,
+                                         check_grid)
+    graphs = _read_graphs(top['graphs'], 'graphs', n_agents)
+    law, initial_mode = _read_switching(top.get('switching'), 'switching', len(graphs))
+    link = _read_links(top.get('links'), 'links', duration, dt)
+    faults, built = _read_faults(top.get('faults'), 'faults', n_agents, model.q, seed,
+                                 check_grid)
+    observer = _read_observer(top.get('observer'), 'observer', model, dt)
+    vertices = _effectiveness_vertices(built, n_agents, model.q, check_grid)
+    controller = _read_controller(top.get('controller'), 'controller', model, graphs,
+                                  vertices)
+    return Scenario(
+        name=name, file=str(file) if file else '', description=description,
+        duration=duration, rate=rate, dt=dt, seed=seed, n_agents=n_agents, model=model,
+        x0=x0, offsets=offsets, reference=reference, disturbance=disturbance,
+        graphs=graphs, switching=law, initial_mode=initial_mode, link=link, faults=faults,
+        observer=observer, controller=controller, raw=dict(data))

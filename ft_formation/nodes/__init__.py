@@ -1,0 +1,1 @@
+"""ROS 2 nodes (the ROS shell around the core)."""

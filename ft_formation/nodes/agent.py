@@ -1,0 +1,193 @@
+"""ROS 2 node of one agent: ``ros2 run ft_formation agent --ros-args -p agent_id:=3 ...``.
+
+The node is a thin shell: it turns messages into calls of
+:class:`ft_formation.core.agent.AgentCore` (the object the offline engine steps too) and
+its results into messages. Every received message is validated against
+``msg_schemas/agent_output.yaml``; whatever fails is dropped and counted on
+``/diagnostics``, and the node keeps running.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from rclpy.node import Node
+
+from ft_formation import schemas
+from ft_formation.core.agent import AgentCore
+from ft_formation.core.errors import ConfigError
+from ft_formation.ros.common import (
+    Diagnostics, load_scenario_param, run_node, RunClock, seconds_to_stamp,
+    stamp_to_seconds)
+from ft_formation.ros.qos import message_class, qos_for
+
+FUTURE_TOLERANCE = 0.5  # s; msg_schemas/agent_output.yaml, reason 'malformed'
+
+
+class AgentNode(Node):
+    """One agent: subscribes to its neighbours and steps its own vehicle at the rate."""
+
+    def __init__(self):
+        super().__init__('agent')
+        self.agent_id = int(self.declare_parameter('agent_id', 0).value)
+        self.scenario = load_scenario_param(self)
+        if not 1 <= self.agent_id <= self.scenario.n_agents:
+            raise ConfigError('agent_id', f'must be in 1..{self.scenario.n_agents}, got '
+                              f'{self.agent_id}', file='--ros-args')
+        self.core = AgentCore(self.scenario, self.agent_id - 1)
+        self._names_xi = [f'xi.{k}' for k in range(self.core.n)]
+        self._n_ticks = int(round(self.scenario.duration / self.scenario.dt)) + 1
+        self._modes: list[tuple[float, int]] = []
+        self._fault_revision = -1
+        self.diagnostics = Diagnostics(self, f'agent_{self.agent_id}', self._link_values)
+        self.clock = RunClock(self, self._on_topology)
+        self._out_type = message_class('agent_output')
+        self._pub_out = self.create_publisher(
+            self._out_type, schemas.topic('agent_output', self.agent_id),
+            qos_for('agent_output'))
+        self._pub_tel = self.create_publisher(
+            message_class('agent_telemetry'), schemas.topic('agent_telemetry', self.agent_id),
+            qos_for('agent_telemetry'))
+        for j in range(1, self.scenario.n_agents + 1):
+            if j != self.agent_id:
+                self.create_subscription(
+                    self._out_type, schemas.topic('agent_output', j),
+                    lambda msg, j=j: self._on_output(j, msg), qos_for('agent_output'))
+        self.create_subscription(message_class('fault_state'),
+                                 schemas.topic('fault_state', self.agent_id),
+                                 self._on_fault_state, qos_for('fault_state'))
+        # Tick faster than the control rate and catch up on the run clock, so the plant's
+        # time stays locked to the shared clock even when a callback is late.
+        self.create_timer(self.scenario.dt / 4.0, self._on_timer)
+        self.get_logger().info(
+            f'agent {self.agent_id}/{self.scenario.n_agents} of {self.scenario.name!r} ready: '
+            f'observer {self.scenario.observer.kind}, {len(self.scenario.graphs)} modes')
+
+    # --------------------------------------------------------------- inputs
+    def _on_topology(self, data: dict) -> None:
+        try:
+            mode = int(data['mode']) - 1
+            since = float(data.get('since', 0.0))
+        except (KeyError, TypeError, ValueError) as err:
+            self.diagnostics.drop('malformed', f'topology: {err}')
+            return
+        if not 0 <= mode < len(self.scenario.graphs):
+            self.diagnostics.drop('malformed', f'topology mode {mode + 1} out of range')
+            return
+        self._modes.append((since, mode))
+        self._modes.sort()
+
+    def _on_fault_state(self, msg) -> None:
+        try:
+            data = json.loads(msg.data)
+            if int(data['agent']) != self.agent_id:
+                raise ValueError(f"agent {data['agent']} is not {self.agent_id}")
+            revision = int(data.get('revision', 0))
+            self.core.set_faults(list(data['faults']))
+        except (ValueError, KeyError, TypeError) as err:
+            self.diagnostics.drop('malformed', f'fault state: {err}')
+            return
+        self._fault_revision = revision
+        self.get_logger().info(f'fault state revision {revision}: {len(data["faults"])} faults')
+
+    def _on_output(self, sender: int, msg) -> None:
+        """Validate a neighbour sample (msg_schemas/agent_output.yaml) and offer it."""
+        if msg.header.frame_id != f'agent_{sender}':
+            self.diagnostics.drop('unknown_sender', f'frame_id {msg.header.frame_id!r} on '
+                                  f'the topic of agent {sender}')
+            return
+        n = self.core.n
+        if len(msg.position) != n or len(msg.name) != n:
+            self.diagnostics.drop('wrong_length', f'agent {sender}: {len(msg.position)} '
+                                  f'values, {len(msg.name)} names, expected {n}')
+            return
+        if list(msg.name) != self._names_xi:
+            self.diagnostics.drop('malformed', f'agent {sender}: labels {list(msg.name)}')
+            return
+        values = np.asarray(msg.position, dtype=float)
+        if not np.all(np.isfinite(values)):
+            self.diagnostics.drop('non_finite', f'agent {sender}')
+            return
+        t_now = self.clock.t()
+        if t_now is None:
+            return
+        stamp = stamp_to_seconds(msg.header.stamp) - self.clock.start_time
+        if stamp > t_now + FUTURE_TOLERANCE or not math.isfinite(stamp):
+            self.diagnostics.drop('malformed', f'agent {sender}: stamp {stamp:.3f} s is '
+                                  f'ahead of the clock ({t_now:.3f} s)')
+            return
+        max_age = self.scenario.link.max_age
+        if max_age is not None and t_now - stamp > max_age:
+            self.diagnostics.drop('stale', f'agent {sender}: sample {t_now - stamp:.3f} s old')
+            return
+        seq = int(round(stamp / self.scenario.dt))
+        self.core.receive(sender - 1, seq * self.scenario.dt, seq, values)
+
+    # ----------------------------------------------------------------- step
+    def _mode_at(self, t: float) -> int:
+        mode = self.core.mode
+        for since, m in self._modes:
+            if since <= t + 1e-9:
+                mode = m
+        return mode
+
+    def _on_timer(self) -> None:
+        t_now = self.clock.t()
+        if t_now is None or t_now < 0.0:
+            return
+        while self.core.tick < self._n_ticks and self.core.tick * self.scenario.dt <= t_now:
+            t = self.core.tick * self.scenario.dt
+            mode = self._mode_at(t)
+            if mode != self.core.mode:
+                self.core.set_mode(mode)
+            try:
+                result = self.core.step()
+            except ValueError as err:  # a non-finite command: keep the state, say why
+                self.diagnostics.drop('non_finite', f'step at t={t:.2f}: {err}')
+                self.core.tick += 1
+                continue
+            self._publish(result)
+
+    def _publish(self, result) -> None:
+        stamp = self.clock.start_time + result.t
+        out = self._out_type()
+        seconds_to_stamp(stamp, out.header.stamp)
+        out.header.frame_id = f'agent_{self.agent_id}'
+        out.name = self._names_xi
+        out.position = [float(v) for v in result.output]
+        self._pub_out.publish(out)
+        tel = message_class('agent_telemetry')()
+        tel.header.stamp = out.header.stamp
+        tel.header.frame_id = out.header.frame_id
+        tel.name = list(result.telemetry_names)
+        tel.position = [float(v) for v in result.telemetry_values]
+        self._pub_tel.publish(tel)
+
+    def _link_values(self) -> dict:
+        values = {}
+        for j, link in self.core.links.items():
+            stats = link.stats.as_dict()
+            if not stats.get('sent'):
+                continue
+            for key, value in stats.items():
+                if isinstance(value, (int, float)) or value is None:
+                    values[f'link.{j + 1}.{key}'] = value
+        return values
+
+    def close(self) -> None:
+        """Publish the final counters before the node goes away."""
+        try:
+            self.diagnostics.publish()
+        except Exception:  # noqa: BLE001 - shutting down; the context may be gone
+            pass
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run ft_formation agent``."""
+    return run_node(AgentNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

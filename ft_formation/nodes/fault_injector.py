@@ -1,0 +1,117 @@
+"""ROS 2 node that owns the actuator faults of every agent.
+
+``ros2 run ft_formation fault_injector --ros-args -p scenario:=FILE``
+
+It publishes each agent's fault specs, latched, on ``/agent_<i>/fault_state``
+(``msg_schemas/fault_state.yaml``): the scenario's schedule at start, then every change
+commanded live on ``/fault_injector/command``, e.g.::
+
+    ros2 topic pub --once /fault_injector/command std_msgs/msg/String \\
+      "{data: 'agent=2 channel=1 type=loe value=0.5 start=now'}"
+
+A command that fails validation (:func:`ft_formation.core.faults.fault_from_spec`) is
+rejected with its reason on ``/fault_injector/response`` and the previous state is kept.
+Agents evaluate the specs at their own scenario time, so a scheduled fault starts at the
+same instant in every process and in the offline engine.
+"""
+
+from __future__ import annotations
+
+import json
+
+from rclpy.node import Node
+
+from ft_formation import schemas
+from ft_formation.core.faults import fault_from_spec, parse_command
+from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, RunClock
+from ft_formation.ros.qos import message_class, qos_for
+
+
+class FaultInjector(Node):
+    """Keep, change and publish the fault specs of every agent."""
+
+    def __init__(self):
+        super().__init__('fault_injector')
+        self.scenario = load_scenario_param(self)
+        self.clock = RunClock(self)
+        n = self.scenario.n_agents
+        self.specs = {i: [dict(s) for s in self.scenario.faults if int(s['agent']) == i]
+                      for i in range(1, n + 1)}
+        self.revision = {i: 0 for i in self.specs}
+        self._string = message_class('fault_state')
+        self._pubs = {i: self.create_publisher(self._string, schemas.topic('fault_state', i),
+                                               qos_for('fault_state'))
+                      for i in self.specs}
+        self._response = self.create_publisher(
+            message_class('fault_response'), schemas.topic('fault_response'),
+            qos_for('fault_response'))
+        self.create_subscription(message_class('fault_command'), schemas.topic('fault_command'),
+                                 self._on_command, qos_for('fault_command'))
+        self.diagnostics = Diagnostics(self, 'fault_injector', lambda: {
+            'accepted': sum(self.revision.values())})
+        for i in self.specs:
+            self._publish(i)
+        self.get_logger().info(
+            f'{sum(len(v) for v in self.specs.values())} scheduled faults published')
+
+    def _publish(self, agent: int) -> None:
+        msg = self._string()
+        msg.data = json.dumps({'sender': 'fault_injector', 'agent': agent,
+                               'revision': self.revision[agent], 'faults': self.specs[agent]})
+        self._pubs[agent].publish(msg)
+
+    def _respond(self, text: str) -> None:
+        msg = message_class('fault_response')()
+        msg.data = text
+        self._response.publish(msg)
+        log = self.get_logger()
+        (log.warning if text.startswith('rejected') else log.info)(text)
+
+    def _on_command(self, msg) -> None:
+        try:
+            agent, text = self.apply_command(msg.data)
+        except ValueError as err:
+            self.diagnostics.drop('rejected', str(err))
+            self._respond(f'rejected: {" ".join(str(err).split())} (command {msg.data!r}; '
+                          'previous fault state kept)')
+            return
+        self._publish(agent)
+        self._respond(f'accepted: {text}')
+
+    def apply_command(self, text: str) -> tuple[int, str]:
+        """Apply one command; return ``(agent, summary)`` or raise ValueError."""
+        words = text.split()
+        clear = bool(words) and words[0] == 'clear'
+        spec = parse_command(' '.join(words[1:]) if clear else text)
+        n = self.scenario.n_agents
+        agent = spec.get('agent')
+        if not isinstance(agent, int) or not 1 <= agent <= n:
+            raise ValueError(f'agent must be an integer in 1..{n}, got {agent!r}')
+        if clear:
+            unknown = set(spec) - {'agent', 'channel'}
+            if unknown:
+                raise ValueError(f'clear takes agent and channel only, got {sorted(unknown)}')
+            channel = spec.get('channel')
+            kept = [s for s in self.specs[agent]
+                    if channel is not None and int(s['channel']) != int(channel)]
+            removed = len(self.specs[agent]) - len(kept)
+            self.specs[agent] = kept
+            self.revision[agent] += 1
+            return agent, f'agent {agent}: {removed} faults cleared'
+        t_now = self.clock.t() or 0.0
+        for key in ('start', 'end'):
+            if spec.get(key) == 'now':
+                spec[key] = round(max(t_now, 0.0), 6)
+        fault_from_spec(spec, self.scenario.model.q, seed=self.scenario.seed)
+        self.specs[agent] = self.specs[agent] + [spec]
+        self.revision[agent] += 1
+        return agent, f'agent {agent}: {spec} (revision {self.revision[agent]})'
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run ft_formation fault_injector``."""
+    return run_node(FaultInjector, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

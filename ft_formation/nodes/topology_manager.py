@@ -1,0 +1,68 @@
+"""ROS 2 node that switches the communication graph and sets the run's clock.
+
+``ros2 run ft_formation topology_manager --ros-args -p scenario:=FILE [-p start_delay:=3.0]``
+
+It samples the same switching path as the offline engine
+(:func:`ft_formation.core.engine.switching_path`: the scenario's law and seed) and
+publishes the mode in force, its graph and the run's start time, latched
+(``msg_schemas/topology.yaml``), at every switch.
+"""
+
+from __future__ import annotations
+
+import json
+
+from rclpy.node import Node
+
+from ft_formation import schemas
+from ft_formation.core.engine import switching_path
+from ft_formation.ros.common import Diagnostics, load_scenario_param, ros_now, run_node
+from ft_formation.ros.qos import message_class, qos_for
+
+
+class TopologyManager(Node):
+    """Publish sigma(t) and its graph; the clock master of a run."""
+
+    def __init__(self):
+        super().__init__('topology_manager')
+        self.scenario = load_scenario_param(self)
+        delay = float(self.declare_parameter('start_delay', 3.0).value)
+        self.path = switching_path(self.scenario)
+        self.start_time = ros_now(self) + delay
+        self._next = 0
+        self._msg_type = message_class('topology')
+        self._pub = self.create_publisher(self._msg_type, schemas.topic('topology'),
+                                          qos_for('topology'))
+        self.diagnostics = Diagnostics(self, 'topology_manager',
+                                       lambda: {'switches': max(self._next - 1, 0)})
+        self._publish_due()
+        self.create_timer(0.005, self._publish_due)
+        self.get_logger().info(
+            f'{len(self.scenario.graphs)} modes, {len(self.path.times) - 1} switches planned; '
+            f'run starts in {delay:.1f} s')
+
+    def _publish_due(self) -> None:
+        t = ros_now(self) - self.start_time
+        while self._next < len(self.path.times) and (
+                self._next == 0 or self.path.times[self._next] <= t):
+            k = self._next
+            mode = int(self.path.modes[k])
+            graph = self.scenario.graphs[mode]
+            msg = self._msg_type()
+            msg.data = json.dumps({
+                'sender': 'topology_manager', 'start_time': self.start_time,
+                'mode': mode + 1, 'name': graph.name, 'since': float(self.path.times[k]),
+                'switch_index': k, 'adjacency': graph.adjacency.tolist()})
+            self._pub.publish(msg)
+            if k:
+                self.get_logger().info(f't={t:.2f} s: mode {mode + 1} ({graph.name})')
+            self._next += 1
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run ft_formation topology_manager``."""
+    return run_node(TopologyManager, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

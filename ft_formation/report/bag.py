@@ -1,0 +1,211 @@
+"""
+Rebuild a run's :class:`~ft_formation.core.trace.Trace` from a recorder's MCAP bag.
+
+Reads with rosbags (``AnyReader``, Jazzy typestore as the fallback for bags without
+embedded definitions), never rclpy, so a bag is analysed on any machine. Every message is
+decoded on its own: one that does not decode or does not fit its schema is skipped and
+counted in ``trace.meta['bag_skipped']``, never fatal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ft_formation import schemas
+from ft_formation.core.trace import TraceBuilder
+
+_AGENT = re.compile(r'^agent_(\d+)$')
+_LINK_KEY = re.compile(r'^link\.(\d+)\.([A-Za-z_]+)$')
+_COUNTERS = ('sent', 'delivered', 'dropped', 'expired', 'discarded')
+
+
+def _typestore():
+    """Return the ROS 2 Jazzy typestore of rosbags."""
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _reader(bag_dir):
+    """Return an (unopened) AnyReader on one rosbag2 directory."""
+    from rosbags.highlevel import AnyReader
+    return AnyReader([Path(bag_dir)], default_typestore=_typestore())
+
+
+def topic_counts(bag_dir) -> dict[str, int]:
+    """
+    Return the number of messages per topic of a bag.
+
+    Parameters
+    ----------
+    bag_dir : str or Path
+        The rosbag2 directory (holding ``metadata.yaml`` and the ``.mcap``).
+
+    Returns
+    -------
+    dict
+        Topic name to message count (topics without messages included), sorted by name.
+
+    """
+    with _reader(bag_dir) as reader:
+        return {name: int(info.msgcount) for name, info in sorted(reader.topics.items())}
+
+
+def _stamp(header) -> float:
+    """Return a header stamp in seconds."""
+    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+
+
+def _number(text: str) -> float:
+    """Parse a diagnostic value (NaN if it is not a number)."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _agent_diagnostics(status, agent_ids) -> tuple[int, dict] | None:
+    """Return ``(agent id, {'links': {j: {...}}, 'dropped': {...}})`` of an agent status."""
+    match = _AGENT.match(str(status.hardware_id))
+    if match is None or int(match.group(1)) not in agent_ids:
+        return None
+    links: dict[int, dict] = {}
+    dropped: dict[str, float] = {}
+    for item in status.values:
+        key, value = str(item.key), _number(item.value)
+        link = _LINK_KEY.match(key)
+        if link:
+            j, name = int(link.group(1)), link.group(2)
+            if name in _COUNTERS:
+                value = int(value) if math.isfinite(value) else None
+            links.setdefault(j, {})[name] = value
+        elif key.startswith('dropped.'):
+            dropped[key.split('.', 1)[1]] = value
+    return int(match.group(1)), {'links': links, 'dropped': dropped,
+                                 'level': int.from_bytes(bytes(status.level), 'little')
+                                 if isinstance(status.level, (bytes, bytearray))
+                                 else int(status.level)}
+
+
+def _topology_entry(text: str) -> dict | None:
+    """Parse a topology JSON message; None when it is not usable."""
+    try:
+        data = json.loads(text)
+        mode = int(data['mode'])
+        since = float(data.get('since', 0.0))
+    except (TypeError, ValueError, KeyError, json.JSONDecodeError):
+        return None
+    if not math.isfinite(since) or mode < 1:
+        return None
+    start = data.get('start_time')
+    try:
+        start = float(start) if start is not None else None
+    except (TypeError, ValueError):
+        start = None
+    return {'mode': mode, 'since': since, 'start_time': start,
+            'switch_index': data.get('switch_index')}
+
+
+def trace_from_bag(bag_dir, name: str, agent_ids, n: int, q: int, dt: float,
+                   n_ticks: int):
+    """
+    Rebuild the :class:`~ft_formation.core.trace.Trace` of a ROS run from its bag.
+
+    Parameters
+    ----------
+    bag_dir : str or Path
+        The rosbag2 directory written by the recorder.
+    name : str
+        Scenario name.
+    agent_ids : sequence of int
+        1-based ids of the agents to read.
+    n, q : int
+        State and input dimensions.
+    dt : float
+        Control period (s).
+    n_ticks : int
+        Number of ticks of the run.
+
+    Returns
+    -------
+    Trace
+        Filled from ``/agent_<i>/telemetry`` (labelled JointState,
+        ``msg_schemas/agent_telemetry.yaml``); ``switches`` from ``/formation/topology``
+        (``(since, mode)`` per distinct message); ``links`` (``'j->i'``) from the last
+        ``/diagnostics`` status of each agent. ``meta`` holds ``source='ros'``, the bag,
+        ``start_time``, the agents' drop counters and ``bag_skipped`` (messages that did
+        not decode or fit).
+
+    Raises
+    ------
+    Exception
+        Whatever rosbags raises when the bag itself cannot be opened.
+
+    """
+    agent_ids = tuple(int(a) for a in agent_ids)
+    builder = TraceBuilder(name, agent_ids, n, q, dt, n_ticks)
+    telemetry = {schemas.topic('agent_telemetry', a): a for a in agent_ids}
+    topology_topic = schemas.topic('topology')
+    diagnostics_topic = schemas.topic('diagnostics')
+    wanted = set(telemetry) | {topology_topic, diagnostics_topic}
+    skipped: dict[str, int] = {}
+    entries: list[dict] = []
+    last_diag: dict[int, dict] = {}
+    stored = 0
+
+    def skip(topic: str) -> None:
+        skipped[topic] = skipped.get(topic, 0) + 1
+
+    with _reader(bag_dir) as reader:
+        connections = [c for c in reader.connections if c.topic in wanted]
+        for conn, _, raw in reader.messages(connections=connections):
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except Exception:  # noqa: BLE001 - a bad message is skipped, never fatal
+                skip(conn.topic)
+                continue
+            try:
+                if conn.topic in telemetry:
+                    agent = telemetry[conn.topic]
+                    names = [str(s) for s in msg.name]
+                    values = np.asarray(msg.position, dtype=float)
+                    if (msg.header.frame_id != f'agent_{agent}'
+                            or not builder.add(agent, names, values)):
+                        skip(conn.topic)
+                    else:
+                        stored += 1
+                elif conn.topic == topology_topic:
+                    entry = _topology_entry(msg.data)
+                    if entry is None:
+                        skip(conn.topic)
+                    else:
+                        entries.append(entry)
+                else:
+                    for status in msg.status:
+                        found = _agent_diagnostics(status, agent_ids)
+                        if found is not None:
+                            last_diag[found[0]] = found[1]
+            except Exception:  # noqa: BLE001
+                skip(conn.topic)
+
+    switches: list[tuple[float, int]] = []
+    for entry in entries:
+        item = (entry['since'], entry['mode'])
+        if item not in switches:
+            switches.append(item)
+    switches.sort(key=lambda s: s[0])
+    starts = [e['start_time'] for e in entries if e['start_time'] is not None]
+    links: dict[str, dict] = {}
+    dropped: dict[str, dict] = {}
+    for agent, diag in sorted(last_diag.items()):
+        for j, stats in sorted(diag['links'].items()):
+            links[f'{j}->{agent}'] = stats
+        dropped[f'agent_{agent}'] = diag['dropped']
+    meta = {'source': 'ros', 'bag': str(bag_dir),
+            'start_time': starts[-1] if starts else None,
+            'telemetry_stored': stored, 'dropped': dropped, 'bag_skipped': skipped}
+    return builder.build(links=links, switches=switches, meta=meta)

@@ -1,0 +1,1 @@
+"""Helpers shared by the ROS nodes (the only place besides the nodes that imports rclpy)."""

@@ -1,0 +1,155 @@
+"""What every ft_formation node shares: start-up, the run clock, diagnostics, shutdown."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from ft_formation import schemas
+from ft_formation.core.errors import ConfigError
+from ft_formation.ros.qos import message_class, qos_for
+
+
+def load_scenario_param(node: Node):
+    """Declare the ``scenario`` parameter and load the file it names."""
+    from ft_formation.core.scenario import load_scenario
+    path = node.declare_parameter('scenario', '').value
+    if not path:
+        raise ConfigError('scenario', 'parameter not set (use -p scenario:=FILE)',
+                          file='--ros-args')
+    scenario = load_scenario(path)
+    duration = float(node.declare_parameter('duration', 0.0).value)
+    if duration < 0.0 or duration != duration:
+        raise ConfigError('duration', f'must be > 0 (0: the file\'s), got {duration}',
+                          file='--ros-args')
+    if duration > 0.0:
+        scenario = dataclasses.replace(scenario, duration=duration)
+    return scenario
+
+
+def stamp_to_seconds(stamp) -> float:
+    """Return a ``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def seconds_to_stamp(seconds: float, msg_stamp) -> None:
+    """Fill ``msg_stamp`` (a ``builtin_interfaces/Time``) with ``seconds``."""
+    sec = int(seconds // 1)
+    msg_stamp.sec = sec
+    msg_stamp.nanosec = min(int(round((seconds - sec) * 1e9)), 999_999_999)
+
+
+def ros_now(node: Node) -> float:
+    """Return the node's ROS time in seconds."""
+    return node.get_clock().now().nanoseconds * 1e-9
+
+
+class RunClock:
+    """The run's time origin, learned from the latched topology message.
+
+    Scenario time is ``t = now - start_time``, where ``start_time`` is chosen by the
+    topology manager (the run's clock master) and carried in ``/formation/topology``.
+    Every node of a run shares it, so stamps compare across processes.
+    """
+
+    def __init__(self, node: Node, on_topology=None):
+        self._node = node
+        self.start_time: float | None = None
+        self.topology: dict | None = None
+        self._on_topology = on_topology
+        self.bad_messages = 0
+        node.create_subscription(message_class('topology'), schemas.topic('topology'),
+                                 self._received, qos_for('topology'))
+
+    def _received(self, msg) -> None:
+        try:
+            data = json.loads(msg.data)
+            start = float(data['start_time'])
+            int(data['mode'])
+        except (ValueError, KeyError, TypeError) as err:
+            self.bad_messages += 1
+            self._node.get_logger().warning(f'topology message dropped: {err}')
+            return
+        self.start_time = start
+        self.topology = data
+        if self._on_topology is not None:
+            self._on_topology(data)
+
+    def now(self) -> float:
+        """Return ROS time in seconds."""
+        return ros_now(self._node)
+
+    def t(self) -> float | None:
+        """Return scenario time, or None before the start time is known."""
+        return None if self.start_time is None else self.now() - self.start_time
+
+
+class Diagnostics:
+    """Counters published on ``/diagnostics`` once a second (msg_schemas/diagnostics.yaml)."""
+
+    def __init__(self, node: Node, hardware_id: str, extra=None):
+        self._node = node
+        self.hardware_id = hardware_id
+        self.counts: dict[str, int] = {}
+        self._extra = extra
+        self._pub = node.create_publisher(message_class('diagnostics'),
+                                          schemas.topic('diagnostics'),
+                                          qos_for('diagnostics'))
+        node.create_timer(1.0, self.publish)
+
+    def drop(self, reason: str, detail: str = '') -> None:
+        """Count a dropped input under ``dropped.<reason>`` and log it (throttled)."""
+        key = f'dropped.{reason}'
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self._node.get_logger().warning(f'dropped ({reason}): {detail}',
+                                        throttle_duration_sec=2.0)
+
+    def publish(self) -> None:
+        """Publish the current counters (and the ``extra()`` key-values)."""
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        status = DiagnosticStatus()
+        status.name = f'ft_formation/{self._node.get_name()}'
+        status.hardware_id = self.hardware_id
+        dropped = sum(self.counts.values())
+        status.level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
+        status.message = f'{dropped} inputs dropped' if dropped else 'ok'
+        values = dict(self.counts)
+        if self._extra is not None:
+            values.update(self._extra())
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        msg.status = [status]
+        self._pub.publish(msg)
+
+
+def run_node(factory, args=None) -> int:
+    """Create the node with ``factory(context_args)`` and spin it until shutdown.
+
+    A configuration error ends the program at start with one line on stderr and exit
+    code 2; Ctrl-C and SIGTERM end it cleanly with 0.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ConfigError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            closing = getattr(node, 'close', None)
+            if closing is not None:
+                closing()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

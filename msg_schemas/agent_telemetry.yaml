@@ -1,0 +1,35 @@
+# Everything the recorder and the metrics need from one control period of agent i.
+name: agent_telemetry
+topic: /agent_{id}/telemetry
+type: sensor_msgs/msg/JointState
+publishers: [agent]
+subscribers: [recorder]
+qos:
+  reliability: reliable
+  durability: volatile
+  history: keep_last
+  depth: 200
+  why: >-
+    The recorder must not miss periods (metrics are computed from these); a deep queue
+    absorbs scheduling hiccups of a busy machine.
+fields:
+  header.stamp: {meaning: "time of the control period = run start + t", unit: s}
+  header.frame_id: {meaning: "sender id, 'agent_<i>'", unit: none}
+  name: {meaning: "labels '<group>.<k>' of the groups below, in that order, then used_stamp.<j>", unit: none}
+  position: {meaning: "the labelled values", unit: "per group"}
+labels:
+  tick: 1          # control period index k (t = k / rate)
+  mode: 1          # topology mode in use, 1-based
+  x: n             # true plant state (simulated vehicle)
+  x_hat: n         # observer state estimate
+  h: n             # formation offset h_i(t)
+  r: n             # formation centre r(t)
+  u_cmd: q         # command sent to the actuators (before the fault)
+  u: q             # what the actuators applied (after the fault)
+  f_true: q        # lumped actuator fault u - u_cmd
+  f_hat: q         # observer's estimate of f_true
+  used_stamp: neighbours   # one per in-neighbour j in use: stamp (scenario s) of j's sample
+validation:
+  unknown_sender: "frame_id is not 'agent_<i>' with i the topic's agent"
+  wrong_length: "len(position) != len(name)"
+  non_finite: "a value is NaN or infinite"

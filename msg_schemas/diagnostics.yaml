@@ -1,0 +1,19 @@
+# Counters of dropped input and per-link statistics of every node.
+name: diagnostics
+topic: /diagnostics
+type: diagnostic_msgs/msg/DiagnosticArray
+publishers: [agent, topology_manager, fault_injector, reference, recorder]
+subscribers: [recorder]
+qos:
+  reliability: reliable
+  durability: volatile
+  history: keep_last
+  depth: 10
+  why: "The ROS convention for /diagnostics; published once a second and at shutdown."
+fields:
+  header.stamp: {meaning: "publication time", unit: s}
+  status[].name: {meaning: "'ft_formation/<node name>'", unit: none}
+  status[].hardware_id: {meaning: "'agent_<i>' or the node name", unit: none}
+  status[].level: {meaning: "OK, or WARN once anything was dropped", unit: none}
+  status[].values: {meaning: "KeyValue counters: dropped.<reason>, link.<j>.<sent|delivered|dropped|expired>, link.<j>.delay_mean, link.<j>.delay_min, link.<j>.delay_max", unit: "count, s"}
+validation: {}

@@ -1,0 +1,26 @@
+# The communication graph in force and the run's clock origin; latched so late joiners get it.
+name: topology
+topic: /formation/topology
+type: std_msgs/msg/String
+publishers: [topology_manager]
+subscribers: [agent, fault_injector, reference, recorder]
+qos:
+  reliability: reliable
+  durability: transient_local
+  history: keep_last
+  depth: 1
+  why: >-
+    Latched: a node that starts late (or restarts) must learn the current mode and the run's
+    start time at once, without waiting for the next switch.
+fields:
+  data: {meaning: "JSON object, keys below", unit: none}
+json:
+  sender: "'topology_manager'"
+  start_time: "run start, ROS time in seconds (epoch); scenario time t = now - start_time"
+  mode: "mode in force, 1-based"
+  name: "the mode's name from the scenario"
+  since: "scenario time (s) at which this mode started"
+  switch_index: "number of switches so far"
+  adjacency: "N x N weights a_ij (agent i uses agent j's information)"
+validation:
+  malformed: "not JSON, a key missing, mode outside 1..s, adjacency not N x N"

@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# Run a whole formation scenario as separate ROS 2 processes, the way a user would by hand:
+# one `ros2 run ft_formation <executable> --ros-args ...` per node (where `ros2` is missing,
+# the same executable that `ros2 run` would start). Leaves runs/<name>/ with the MCAP bag,
+# summary.json and formation.png, and stops every process it started, by pid, on exit,
+# error or Ctrl-C.
+set -euo pipefail
+
+usage() {
+    cat <<'TXT'
+usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--start-delay S]
+
+  --scenario FILE   scenario file (default params/default.yaml)
+  --duration S      run length in seconds (default: the scenario's)
+  --out DIR         output directory (default runs/<scenario name>)
+  --start-delay S   seconds between start-up and t = 0, for discovery (default 4)
+
+Environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
+TXT
+}
+
+REPO=$(cd -P -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd)
+scenario="$REPO/params/default.yaml"
+duration=""
+out=""
+start_delay=4
+while [ "$#" -gt 0 ]; do
+    case "$1" in
+        --scenario) scenario=${2:?--scenario needs a file}; shift 2 ;;
+        --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
+        --out) out=${2:?--out needs a directory}; shift 2 ;;
+        --start-delay) start_delay=${2:?--start-delay needs seconds}; shift 2 ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+    esac
+done
+[ -f "$scenario" ] || { echo "run_formation.sh: $scenario: file not found" >&2; exit 2; }
+scenario=$(cd -P -- "$(dirname -- "$scenario")" && pwd)/$(basename -- "$scenario")
+
+# shellcheck source=scripts/ros_env.sh
+. "$REPO/scripts/ros_env.sh"
+ft_setup
+export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}
+
+# The scenario is validated once here: a bad file stops the run before any node starts.
+info=$(ft-formation info "$scenario" ${duration:+--duration "$duration"}) || exit 2
+read -r name n_agents run_s <<<"$info"
+out=${out:-$REPO/runs/$name}
+mkdir -p "$out/logs"
+rm -rf "$out/bag"
+out=$(cd -P -- "$out" && pwd)
+
+pids=()
+names=()
+cleanup() {
+    local pid
+    trap - EXIT INT TERM
+    for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+    for _ in $(seq 50); do
+        local alive=0
+        for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+        [ "$alive" -eq 0 ] && break
+        sleep 0.1
+    done
+    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+    sleep 0.5
+    for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+    wait 2>/dev/null || true
+}
+trap cleanup EXIT
+trap 'echo "interrupted"; exit 130' INT
+trap 'exit 143' TERM
+
+common=(-p "scenario:=$scenario")
+[ -n "$duration" ] && common+=(-p "duration:=$duration")
+
+start() {  # start LOGNAME EXE ARGS... : one process, logged, its pid kept
+    local log=$1
+    shift
+    ( ft_exec "$@" ) >"$out/logs/$log.log" 2>&1 &
+    pids+=("$!")
+    names+=("$log")
+}
+
+echo "run $name: $n_agents agents, ${run_s} s, domain $ROS_DOMAIN_ID, output $out"
+start recorder recorder --ros-args "${common[@]}" -p "out_dir:=$out"
+start fault_injector fault_injector --ros-args "${common[@]}"
+start reference reference --ros-args "${common[@]}"
+for i in $(seq 1 "$n_agents"); do
+    start "agent_$i" agent --ros-args -r "__ns:=/agent_$i" -p "agent_id:=$i" "${common[@]}"
+done
+start topology_manager topology_manager --ros-args "${common[@]}" \
+    -p "start_delay:=$start_delay"
+echo "started ${#pids[@]} processes: ${names[*]}"
+
+# The recorder ends the run: it stops by itself after the scenario's duration, once the
+# bag is closed and the summary written.
+began=$(date +%s)
+total=$(awk -v a="$run_s" -v b="$start_delay" 'BEGIN { printf "%d", a + b + 1 }')
+last=0
+while kill -0 "${pids[0]}" 2>/dev/null; do
+    for k in "${!pids[@]}"; do
+        if ! kill -0 "${pids[$k]}" 2>/dev/null && [ "$k" -ne 0 ]; then
+            echo "error: ${names[$k]} exited early; last lines of its log:" >&2
+            tail -n 5 "$out/logs/${names[$k]}.log" >&2
+            exit 1
+        fi
+    done
+    now=$(( $(date +%s) - began ))
+    if [ $((now - last)) -ge 5 ]; then
+        last=$now
+        echo "  ${now} s / ~${total} s"
+    fi
+    sleep 0.5
+done
+status=0
+wait "${pids[0]}" || status=$?
+if [ "$status" -ne 0 ] || [ ! -f "$out/summary.json" ]; then
+    echo "error: the recorder failed (exit $status); see $out/logs/recorder.log" >&2
+    tail -n 5 "$out/logs/recorder.log" >&2
+    exit 1
+fi
+ft-formation show "$out/summary.json"
+echo "bag: $out/bag   summary: $out/summary.json   plot: $out/formation.png"

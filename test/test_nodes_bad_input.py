@@ -1,0 +1,176 @@
+"""Integration: bad input never crashes a node (real processes, real DDS)."""
+
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import time
+
+import pytest
+
+from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_executable
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
+
+pytestmark = pytest.mark.ros
+
+
+def _start(group, exe, args, env, tmp_path):
+    return group.start(resolve_executable(exe) + ['--ros-args'] + args, env=env,
+                       log_path=tmp_path / f'{exe}.log')
+
+
+def test_bad_scenario_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(EXAMPLE1.read_text().replace('count: 4', 'count: 4\n    colour: red', 1))
+    for exe, extra in (('agent', ['-p', 'agent_id:=1']), ('topology_manager', []),
+                       ('fault_injector', []), ('reference', []), ('recorder', [])):
+        proc = subprocess.run(
+            resolve_executable(exe) + ['--ros-args', '-p', f'scenario:={bad}'] + extra,
+            env=isolated_ros_env(), capture_output=True, text=True, timeout=60)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert proc.returncode == 2, (exe, proc.stderr)
+        assert len(lines) == 1, (exe, lines)
+        assert str(bad) in lines[0] and 'colour' in lines[0], lines[0]
+
+
+def test_agent_id_out_of_range_exits_2():
+    proc = subprocess.run(
+        resolve_executable('agent') + ['--ros-args', '-p', f'scenario:={EXAMPLE1}',
+                                       '-p', 'agent_id:=9'],
+        env=isolated_ros_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert 'agent_id' in proc.stderr and '1..4' in proc.stderr
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node of the test process in a fresh isolated domain."""
+    env = isolated_ros_env()
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('test_probe', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    yield node, executor, env
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _spin_until(executor, predicate, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
+def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    topo = node.create_publisher(String, '/formation/topology', qos_for('topology'))
+    start = time.time() + 1.0
+    adjacency = [[0, 0, 0, 1], [1, 0, 0, 1], [0, 1, 0, 0], [1, 0, 0, 0]]
+    topo.publish(String(data=json.dumps({
+        'sender': 'topology_manager', 'start_time': start, 'mode': 1, 'since': 0.0,
+        'name': 'fixed', 'switch_index': 0, 'adjacency': adjacency})))
+    counters = {}
+
+    def on_diag(msg):
+        for status in msg.status:
+            if status.hardware_id == 'agent_1':
+                counters.update({kv.key: kv.value for kv in status.values})
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    telemetry = []
+    node.create_subscription(JointState, '/agent_1/telemetry',
+                             lambda m: telemetry.append(m), qos_for('agent_telemetry'))
+    bad = node.create_publisher(JointState, '/agent_4/output', qos_for('agent_output'))
+    with ProcessGroup() as group:
+        agent = _start(group, 'agent', ['-p', f'scenario:={EXAMPLE1}', '-p', 'agent_id:=1'],
+                       env, tmp_path)
+        assert _spin_until(executor, lambda: bad.get_subscription_count() > 0, 20)
+        assert _spin_until(executor, lambda: len(telemetry) > 5, 20)
+
+        def sample(frame='agent_4', values=(0.0, 0.0, 0.0, 0.0), stamp=None, names=None):
+            msg = JointState()
+            now = time.time() if stamp is None else stamp
+            msg.header.stamp.sec = int(now)
+            msg.header.stamp.nanosec = int((now % 1) * 1e9)
+            msg.header.frame_id = frame
+            msg.position = [float(v) for v in values]
+            msg.name = names or [f'xi.{k}' for k in range(len(values))]
+            return msg
+        for msg in (sample(frame='agent_7'), sample(frame='intruder'),
+                    sample(values=(0.0, 1.0)), sample(values=(0.0, math.nan, 0.0, 0.0)),
+                    sample(stamp=time.time() + 30.0),
+                    sample(names=['a', 'b', 'c', 'd']), sample(values=(math.inf,) * 4)):
+            bad.publish(msg)
+        wanted = {'dropped.unknown_sender': 2, 'dropped.wrong_length': 1,
+                  'dropped.non_finite': 2, 'dropped.malformed': 2}
+
+        def all_counted():
+            return all(int(counters.get(k, 0)) >= v for k, v in wanted.items())
+        assert _spin_until(executor, all_counted, 15), counters
+        before = len(telemetry)
+        assert _spin_until(executor, lambda: len(telemetry) > before + 20, 10)
+        assert agent.poll() is None, 'the agent died on bad input'
+
+
+def test_fault_command_out_of_range_is_rejected_and_state_kept(ros_node, tmp_path):
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    responses, states = [], []
+    node.create_subscription(String, '/fault_injector/response',
+                             lambda m: responses.append(m.data), qos_for('fault_response'))
+    node.create_subscription(String, '/agent_2/fault_state',
+                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
+    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    with ProcessGroup() as group:
+        injector = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env,
+                          tmp_path)
+        assert _spin_until(executor, lambda: states and cmd.get_subscription_count(), 20)
+        first = states[-1]
+        for text in ('agent=2 channel=1 type=loe value=1.5 start=now',
+                     'agent=9 channel=1 type=bias value=0.1',
+                     'agent=2 channel=3 type=bias value=0.1',
+                     'agent=2 colour=red'):
+            cmd.publish(String(data=text))
+        assert _spin_until(executor, lambda: len(responses) >= 4, 10), responses
+        assert all(r.startswith('rejected: ') for r in responses[:4]), responses
+        assert 'value' in responses[0] or '[0, 1]' in responses[0], responses[0]
+        assert states[-1] == first, 'a rejected command changed the fault state'
+        cmd.publish(String(data='agent=2 channel=1 type=loe value=0.5 start=now'))
+        assert _spin_until(executor, lambda: len(responses) >= 5 and len(states) >= 2, 10)
+        assert responses[4].startswith('accepted: ')
+        assert states[-1]['revision'] == first['revision'] + 1
+        assert states[-1]['faults'][-1]['type'] == 'loe'
+        assert injector.poll() is None
+
+
+def test_live_fault_command_from_the_cli(ros_node, tmp_path):
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    states = []
+    node.create_subscription(String, '/agent_3/fault_state',
+                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
+    with ProcessGroup() as group:
+        _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env, tmp_path)
+        assert _spin_until(executor, lambda: bool(states), 20)
+        proc = subprocess.run(
+            resolve_executable('ft-formation') + ['fault', 'agent=3', 'channel=2', 'type=bias',
+                                                  'value=0.25', 'start=now'],
+            env=env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        assert _spin_until(executor, lambda: len(states) >= 2, 10)
+        assert states[-1]['faults'][-1]['value'] == pytest.approx(0.25)

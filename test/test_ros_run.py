@@ -1,0 +1,144 @@
+"""Integration: the default scenario as separate node processes, read back from the bag.
+
+One run of ``scripts/run_formation.sh`` (real processes, real DDS, the recorder's MCAP
+bag) is shared by the tests of this module; each test asserts one promise of the run.
+"""
+
+import os
+from pathlib import Path
+import subprocess
+
+import numpy as np
+import pytest
+
+from ft_formation.launch_util import isolated_ros_env
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / 'params' / 'default.yaml'
+DURATION = 16.0
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    from ft_formation.core.scenario import load_scenario
+    import dataclasses
+    return dataclasses.replace(load_scenario(SCENARIO), duration=DURATION)
+
+
+@pytest.fixture(scope='module')
+def ros_run(tmp_path_factory):
+    """Run the default scenario over ROS for DURATION s; return the output directory."""
+    out = tmp_path_factory.mktemp('ros_run')
+    env = isolated_ros_env()
+    proc = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
+         '--duration', str(DURATION), '--out', str(out), '--start-delay', '4'],
+        env=env, capture_output=True, text=True, timeout=240)
+    if proc.returncode != 0:
+        logs = ''.join(f'\n--- {p.name}\n' + p.read_text()[-1500:]
+                       for p in sorted((out / 'logs').glob('*.log')))
+        pytest.fail(f'run_formation.sh failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n'
+                    f'{proc.stderr[-3000:]}{logs}')
+    return out, proc.stdout
+
+
+@pytest.fixture(scope='module')
+def ros_trace(ros_run, scenario):
+    from ft_formation.report.bag import trace_from_bag
+    out, _ = ros_run
+    n_ticks = int(round(scenario.duration / scenario.dt)) + 1
+    return trace_from_bag(out / 'bag', scenario.name, range(1, scenario.n_agents + 1),
+                          scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
+
+
+@pytest.fixture(scope='module')
+def offline_trace(scenario):
+    from ft_formation.core.engine import simulate
+    return simulate(scenario)
+
+
+def test_run_leaves_bag_summary_and_plot(ros_run):
+    out, stdout = ros_run
+    assert (out / 'summary.json').is_file()
+    assert (out / 'formation.png').stat().st_size > 10_000
+    assert list((out / 'bag').glob('*.mcap')), 'no MCAP file in the bag directory'
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert 'formation' in stdout.lower()
+
+
+def test_every_agent_recorded_nearly_every_period(ros_trace, scenario):
+    expected = int(round(scenario.duration / scenario.dt)) + 1
+    recorded = np.sum(np.isfinite(ros_trace.x[:, :, 0]), axis=1)
+    assert np.all(recorded >= 0.98 * expected), recorded
+
+
+def test_formation_error_converges(ros_trace):
+    err = np.linalg.norm(ros_trace.error, axis=2)          # (N, K)
+    t = ros_trace.t
+    early = np.nanmax(err[:, t < 1.0])
+    late = np.nanmax(err[:, t > DURATION - 3.0])
+    assert early > 0.5, 'the run should start away from the formation'
+    assert late < 0.25 * early and late < 0.5, (early, late)
+
+
+def test_faults_were_applied_and_estimated(ros_trace, scenario):
+    for spec in scenario.faults:
+        a, c, start = int(spec['agent']) - 1, int(spec['channel']) - 1, float(spec['start'])
+        if start > DURATION - 3.0:
+            continue
+        window = (ros_trace.t > start + 2.0) & np.isfinite(ros_trace.f_true[a, :, c])
+        f_true = ros_trace.f_true[a, window, c]
+        f_hat = ros_trace.f_hat[a, window, c]
+        assert np.sqrt(np.mean(f_true ** 2)) > 0.05, f'fault {spec} was not applied'
+        before = ros_trace.t < start
+        assert np.nanmax(np.abs(ros_trace.f_true[a, before, c])) < 1e-9
+        rms = np.sqrt(np.mean((f_hat - f_true) ** 2))
+        assert rms < 0.3 * np.sqrt(np.mean(f_true ** 2)) + 0.02, (spec, rms)
+
+
+def test_topology_switched(ros_trace, offline_trace):
+    assert len(offline_trace.switches) >= 2, 'scenario seed gives no switch: pick another'
+    assert len(ros_trace.switches) == len(offline_trace.switches)
+    used = set(np.unique(ros_trace.mode[ros_trace.mode > 0]))
+    assert len(used) >= 2, used
+
+
+def test_every_delivered_sample_was_delayed_at_least_tau(ros_trace, scenario):
+    from ft_formation.core.expr import TimeFunction
+    tau = TimeFunction(scenario.link.delay['expr'])
+    checked = 0
+    for a, per_agent in enumerate(ros_trace.used_stamp):
+        for j, stamps in per_agent.items():
+            ok = np.isfinite(stamps)
+            delay = ros_trace.t[ok] - stamps[ok]
+            margin = delay - np.array([tau(s) for s in stamps[ok]])
+            assert np.all(margin >= -1e-6), (a + 1, j, margin.min())
+            checked += int(ok.sum())
+    assert checked > 1000
+
+
+def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
+    """Parity: per-agent RMS formation error within 10 % + 0.02 of the offline run.
+
+    Differences come from the transport (a sample arriving after the tick at which its
+    artificial delay expired is used one period later) and from mode switches reaching
+    an agent a few milliseconds late; both shift the trajectory slightly.
+    """
+    window = ros_trace.t > 2.0
+
+    def rms(trace):
+        err = np.linalg.norm(trace.error[:, window], axis=2)
+        return np.sqrt(np.nanmean(err ** 2, axis=1))
+
+    ros, off = rms(ros_trace), rms(offline_trace)
+    assert np.all(np.abs(ros - off) <= 0.10 * off + 0.02), (ros, off)
+
+
+def test_links_lost_about_the_configured_share(ros_trace, scenario):
+    p = float(scenario.link.loss.get('p', 0.0))
+    sent = sum(v['sent'] for v in ros_trace.links.values())
+    dropped = sum(v['dropped'] for v in ros_trace.links.values())
+    assert sent > 1000
+    assert abs(dropped / sent - p) < 4 * np.sqrt(p * (1 - p) / sent) + 0.005

@@ -1,0 +1,451 @@
+"""Tests of the scenario loader ``ft_formation.core.scenario``."""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from ft_formation.core.channel import Link
+from ft_formation.core.controller import feasibility_residual
+from ft_formation.core.errors import ConfigError
+from ft_formation.core.expr import VectorFunction
+from ft_formation.core.graph import Graph
+from ft_formation.core.scenario import load_scenario, Scenario, scenario_from_dict
+
+PARAMS = Path(__file__).resolve().parents[1] / 'params'
+DEFAULT = PARAMS / 'default.yaml'
+EXAMPLE1 = PARAMS / 'seed000_example1.yaml'
+
+
+def _data(path=DEFAULT):
+    return yaml.safe_load(path.read_text())
+
+
+def _write(tmp_path, data, name='bad.yaml'):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _fails(path, key, fragment=''):
+    """Load ``path``; assert a ConfigError naming the file and ``key``; return it."""
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    err = info.value
+    text = str(err)
+    assert '\n' not in text
+    assert text.startswith(f'{path}: ')
+    assert err.file == str(path)
+    assert err.key == key, text
+    assert f': {key}: ' in text
+    assert fragment in text, text
+    return err
+
+
+# ------------------------------------------------------------------ the shipped files
+def test_default_loads():
+    """Check params/default.yaml loads into the documented fields."""
+    sc = load_scenario(DEFAULT)
+    assert isinstance(sc, Scenario)
+    assert sc.name == 'default' and sc.file == str(DEFAULT)
+    assert sc.duration == 40.0 and sc.rate == 50.0 and sc.dt == pytest.approx(0.02)
+    assert sc.seed == 7 and sc.n_agents == 6
+    m = sc.model
+    assert (m.n, m.q, m.nw, m.p) == (4, 2, 4, 4)
+    assert sc.x0.shape == (6, 4)
+    assert len(sc.offsets) == 6 and all(isinstance(h, VectorFunction) for h in sc.offsets)
+    assert all(h.size == 4 for h in sc.offsets)
+    assert sc.reference.size == 4
+    assert sc.disturbance is None
+    assert len(sc.graphs) == 3 and all(isinstance(g, Graph) for g in sc.graphs)
+    assert [g.name for g in sc.graphs] == ['ring_chord', 'star_chain', 'tree_root4']
+    assert all(g.has_spanning_tree() for g in sc.graphs)
+    assert sc.switching.n_modes == 3 and sc.initial_mode == 0
+    assert sc.link.max_delay() == 0.4 and sc.link.max_age == 2.0
+    assert sc.link.delay['mu_bar'] == pytest.approx(0.2, abs=1e-6)
+    assert isinstance(sc.link.make_link(0, 1, sc.seed), Link)
+    assert [f['agent'] for f in sc.faults] == [2, 5, 3]          # kept 1-based
+    assert sc.observer.kind == 'eso' and sc.observer.compensate
+    ctrl = sc.controller
+    assert ctrl.kind == 'seed000' and ctrl.gains_source == 'default_design'
+    assert len(ctrl.K1) == 3 and ctrl.K1[0].shape == (2, 4)
+    assert ctrl.check['worst'] < 0
+    assert ctrl.check['effectiveness_vertices'][:2] == [1.0, 0.4]
+    assert ctrl.fault_on_feedforward
+    assert sc.raw['name'] == 'default'
+    with pytest.raises(ValueError):
+        sc.x0[0, 0] = 1.0                                       # read-only
+    # the hexagon: radius 3 at every instant
+    pos = np.array([h(5.0)[[0, 2]] for h in sc.offsets])
+    assert np.linalg.norm(pos, axis=1) == pytest.approx(np.full(6, 3.0))
+
+
+def test_example1_loads_with_paper_numbers():
+    """Check the Example 1 file carries the paper numbers."""
+    sc = load_scenario(EXAMPLE1)
+    assert sc.n_agents == 4 and sc.rate == 100.0 and sc.duration == 20.0
+    assert sc.x0[0].tolist() == [20.0, 16.0, 13.0, 13.6]
+    L = sc.graphs[0].laplacian()
+    assert L.tolist() == [[1, 0, 0, -1], [-1, 2, 0, -1], [0, -1, 1, 0], [-1, 0, 0, 1]]
+    assert sc.controller.gains_source == 'scenario'
+    assert sc.controller.K1[0][0].tolist() == [16.0204, 7.2694, 0, 0]
+    assert sc.controller.K2[0][1].tolist() == [0, 0, 0.3360, 0.0699]
+    assert not sc.controller.fault_on_feedforward
+    assert sc.observer.kind == 'none' and not sc.observer.compensate
+    assert sc.faults == [] and sc.link.loss == {'type': 'none'}
+    assert sc.switching.sample_path(20.0, np.random.default_rng(0)).mode_at(15.0) == 0
+    # disturbance of agent 2 at t = 11.2 s: [0.5, 0.32, 0.24, 0.18] * 12 * 22/20
+    w = sc.disturbance[1](11.2)
+    assert w == pytest.approx(np.array([0.5, 0.32, 0.24, 0.18]) * 12 * 22 / 20)
+    assert np.all(sc.disturbance[0](9.99) == 0) and np.all(sc.disturbance[3](12.0) == 0)
+    # restored sign: h_i4 = d/dt h_i3, so Eq. (15) holds
+    h, r = sc.offsets[2], sc.reference
+    res = feasibility_residual(sc.model.A, sc.model.B, h(3.0), h.derivative(3.0), r(3.0),
+                               r.derivative(3.0))
+    assert res < 1e-6
+
+
+def test_scenario_from_dict_matches_file():
+    """Check a parsed mapping can be loaded without a file."""
+    sc = scenario_from_dict(_data(EXAMPLE1), 'inline')
+    assert sc.file == 'inline' and sc.n_agents == 4
+
+
+# ------------------------------------------------------------------ bad inputs
+def test_wrong_matrix_shape(tmp_path):
+    """Check a B of the wrong height names the expected shape."""
+    data = _data()
+    data['agents']['model']['B'] = [[0, 0], [1, 0], [0, 1]]
+    _fails(_write(tmp_path, data), 'agents.model.B', 'expected a 4x? matrix B')
+
+
+def test_wrong_initial_state_row(tmp_path):
+    """Check a short initial-state row names the agent."""
+    data = _data()
+    data['agents']['initial_states'][2] = [1.0, 0.0, 2.0]
+    _fails(_write(tmp_path, data), 'agents.initial_states[3]', '6x4 matrix')
+
+
+def test_wrong_initial_state_count(tmp_path):
+    """Check a missing initial state is reported."""
+    data = _data()
+    data['agents']['initial_states'].pop()
+    _fails(_write(tmp_path, data), 'agents.initial_states', 'got 5 rows')
+
+
+def test_wrong_cy_width(tmp_path):
+    """Check a Cy of the wrong width is reported."""
+    data = _data()
+    data['agents']['model']['Cy'] = [[1, 0, 0]]
+    _fails(_write(tmp_path, data), 'agents.model.Cy[1]', '?x4 matrix')
+
+
+@pytest.mark.parametrize('where, key', [
+    ((), 'durration'),
+    (('links', 'delay'), 'links.delay.maxx'),
+    (('observer',), None),
+    (('graphs', 'modes', 0), 'graphs.modes[1].weights'),
+])
+def test_unknown_key(tmp_path, where, key):
+    """Check unknown keys are errors at every level."""
+    data = _data()
+    node = data
+    for part in where:
+        node = node[part]
+    if key is None:
+        # observer parameters are checked by make_observer
+        node['fault_nois'] = 1.0
+        _fails(_write(tmp_path, data), 'observer', "unknown parameter 'fault_nois'")
+        return
+    node[key.rsplit('.', 1)[-1]] = 1
+    _fails(_write(tmp_path, data), key, 'unknown key; expected one of')
+
+
+def test_non_finite_value(tmp_path):
+    """Check a .nan matrix entry is reported with its position."""
+    text = DEFAULT.read_text().replace('A: [[0, 1, 0, 0],', 'A: [[0, .nan, 0, 0],', 1)
+    _fails(_write(tmp_path, text), 'agents.model.A[1][2]', 'not a finite number')
+
+
+def test_non_finite_scalar(tmp_path):
+    """Check a .inf scalar is reported."""
+    text = DEFAULT.read_text().replace('duration: 40.0', 'duration: .inf', 1)
+    _fails(_write(tmp_path, text), 'duration', 'not a finite number')
+
+
+def test_graph_without_spanning_tree(tmp_path):
+    """Check a mode without a directed spanning tree is refused."""
+    data = _data()
+    data['graphs']['modes'][1]['edges'] = [[2, 1], [3, 1], [5, 4], [6, 5]]
+    _fails(_write(tmp_path, data), 'graphs.modes[2]',
+           'mode 2 (star_chain) has no directed spanning tree')
+
+
+def test_graph_sized_wrong(tmp_path):
+    """Check a Laplacian not sized N is refused."""
+    data = _data(EXAMPLE1)
+    data['graphs']['modes'][0]['laplacian'] = [[1, -1, 0], [0, 0, 0], [0, -1, 1]]
+    _fails(_write(tmp_path, data), 'graphs.modes[1].laplacian', '4x4 matrix')
+
+
+def test_graph_bad_laplacian(tmp_path):
+    """Check a Laplacian with a non-zero row sum is refused."""
+    data = _data(EXAMPLE1)
+    data['graphs']['modes'][0]['laplacian'][0] = [1, 0, 0, 1]
+    _fails(_write(tmp_path, data), 'graphs.modes[1].laplacian')
+
+
+def test_edge_out_of_range(tmp_path):
+    """Check an edge naming agent N + 1 is refused."""
+    data = _data()
+    data['graphs']['modes'][0]['edges'][1] = [7, 2]
+    _fails(_write(tmp_path, data), 'graphs.modes[1].edges[2][1]', 'must be <= 6')
+
+
+def test_infeasible_formation(tmp_path):
+    """Check a flipped velocity offset fails Eq. (15)."""
+    data = _data()
+    data['formation']['offsets'][1] = '-1.2*cos(0.4*t + phi)'
+    _fails(_write(tmp_path, data), 'formation.offsets',
+           'infeasible formation for agent 1 at t=0.00 s: Eq. (15) residual 2.4 > 1e-06')
+
+
+def test_infeasible_reference_reported_on_later_agent(tmp_path):
+    """Check per-agent offsets and the agent named in the message."""
+    data = _data(EXAMPLE1)
+    # per-agent offsets: agent 3's velocity offset flipped
+    shared = data['formation']['offsets']
+    per_agent = [list(shared) for _ in range(4)]
+    per_agent[2][3] = '0.77*sin(0.7*t + phi)'
+    data['formation']['offsets'] = per_agent
+    err = _fails(_write(tmp_path, data), 'formation.offsets',
+                 'infeasible formation for agent 3 at t=')
+    assert "(h and r must satisfy B~(h'+r'-A(h+r)) = 0)" in str(err)
+
+
+def test_bad_offset_expression(tmp_path):
+    """Check an offset expression error names the component."""
+    data = _data()
+    data['formation']['offsets'][2] = '3*cos(0.4*t + psi)'
+    _fails(_write(tmp_path, data), 'formation.offsets[3]', "unknown name 'psi'")
+
+
+def test_reserved_variable(tmp_path):
+    """Check formation variables cannot shadow t, i, N, pi, e."""
+    data = _data()
+    data['formation']['variables'] = {'t': '1'}
+    _fails(_write(tmp_path, data), 'formation.variables.t', 'reserved')
+
+
+def test_delay_slope_too_steep(tmp_path):
+    """Check a delay slope of 1 or more is refused."""
+    data = _data()
+    data['links']['delay'] = {'type': 'function', 'expr': '0.6 - 0.6*cos(2*t)', 'max': 1.2}
+    _fails(_write(tmp_path, data), 'links.delay.expr', "|tau'(t)| = 1.2")
+
+
+def test_delay_above_max(tmp_path):
+    """Check a delay above its declared max is refused."""
+    data = _data()
+    data['links']['delay']['max'] = 0.3
+    _fails(_write(tmp_path, data), 'links.delay.expr', 'exceeds max 0.3')
+
+
+def test_negative_delay(tmp_path):
+    """Check a negative delay is refused."""
+    data = _data()
+    data['links']['delay']['expr'] = '0.1*sin(t)'
+    _fails(_write(tmp_path, data), 'links.delay.expr', '< 0')
+
+
+def test_delay_slope_above_declared_mu_bar(tmp_path):
+    """Check a delay steeper than its declared mu_bar is refused."""
+    data = _data()
+    data['links']['delay']['mu_bar'] = 0.1
+    _fails(_write(tmp_path, data), 'links.delay.expr', 'mu_bar 0.1')
+
+
+def test_negative_delay_max(tmp_path):
+    """Check a negative delay bound is refused."""
+    data = _data()
+    data['links']['delay'] = {'type': 'uniform', 'max': -0.1}
+    _fails(_write(tmp_path, data), 'links.delay.max', 'must be >= 0')
+
+
+def test_loss_probability_above_one(tmp_path):
+    """Check a loss probability above 1 is refused."""
+    data = _data()
+    data['links']['loss']['p'] = 1.5
+    _fails(_write(tmp_path, data), 'links.loss.p', 'must be <= 1')
+
+
+def test_bad_fault_spec(tmp_path):
+    """Check fault_from_spec errors are wrapped with the fault position."""
+    data = _data()
+    data['faults'][1]['channel'] = 3
+    _fails(_write(tmp_path, data), 'faults[2]', 'channel')
+    data = _data()
+    data['faults'][0]['type'] = 'leo'
+    _fails(_write(tmp_path, data), 'faults[1]', "unknown fault type 'leo'")
+
+
+def test_fault_agent_out_of_range(tmp_path):
+    """Check a fault on agent N + 1 is refused."""
+    data = _data()
+    data['faults'][2]['agent'] = 7
+    _fails(_write(tmp_path, data), 'faults[3]', 'agent: must be in 1..6, got 7')
+
+
+def test_gains_that_do_not_stabilise(tmp_path):
+    """Check negated paper gains fail the stability check."""
+    data = _data(EXAMPLE1)
+    data['controller']['gains']['K1'] = (-np.array(data['controller']['gains']['K1'])).tolist()
+    _fails(_write(tmp_path, data), 'controller.gains', 'mode 1')
+
+
+def test_gain_shape(tmp_path):
+    """Check a gain of the wrong shape names the expected shape."""
+    data = _data(EXAMPLE1)
+    data['controller']['gains']['K2'] = [[0.3360, 0.0699, 0, 0]]
+    _fails(_write(tmp_path, data), 'controller.gains.K2', '2x4 matrix')
+
+
+def test_per_mode_gains(tmp_path):
+    """Check per-mode gains load and need one matrix per mode."""
+    data = _data()
+    K = [[1.0, 2.0, 0, 0], [0, 0, 1.0, 2.0]]
+    K2 = [[0.1, 0.2, 0, 0], [0, 0, 0.1, 0.2]]
+    data['controller']['gains'] = {'K1': [K, K, K], 'K2': [K2, K2, K2]}
+    data['faults'] = []
+    sc = load_scenario(_write(tmp_path, data, 'ok.yaml'))
+    assert sc.controller.gains_source == 'scenario' and len(sc.controller.K2) == 3
+    data['controller']['gains'] = {'K1': [K, K], 'K2': [K2, K2]}
+    _fails(_write(tmp_path, data), 'controller.gains.K1', 'expected 3 gain matrices')
+
+
+def test_malformed_yaml(tmp_path):
+    """Check a YAML syntax error is reported with its line."""
+    text = DEFAULT.read_text().replace('rate: 50.0', 'rate: [50.0', 1)
+    err = _fails(_write(tmp_path, text), '<yaml>', 'invalid YAML: line ')
+    assert 'line' in err.message
+
+
+def test_duplicate_yaml_key(tmp_path):
+    """Check a duplicate YAML key is an error."""
+    text = DEFAULT.read_text() + '\nseed: 8\n'
+    _fails(_write(tmp_path, text), '<yaml>', "duplicate key 'seed'")
+
+
+def test_missing_file(tmp_path):
+    """Check a missing file is a ConfigError."""
+    _fails(tmp_path / 'nope.yaml', '<file>', 'cannot read')
+
+
+def test_top_level_not_mapping(tmp_path):
+    """Check a top level that is not a mapping is refused."""
+    _fails(_write(tmp_path, '- 1\n- 2\n'), '<root>', 'expected a mapping')
+
+
+def test_missing_required(tmp_path):
+    """Check a missing required key is reported."""
+    data = _data()
+    del data['rate']
+    _fails(_write(tmp_path, data), 'rate', 'missing required key')
+
+
+def test_switching_matrix_shape(tmp_path):
+    """Check rate bounds must be s x s."""
+    data = _data()
+    data['switching']['rates_low'] = [[0, 0.2], [0.5, 0]]
+    _fails(_write(tmp_path, data), 'switching.rates_low', 'expected a 3x3 matrix')
+
+
+def test_switching_bounds_crossed(tmp_path):
+    """Check a lower rate bound above the upper one is refused."""
+    data = _data()
+    data['switching']['rates_low'][0][1] = 0.9
+    _fails(_write(tmp_path, data), 'switching', 'exceeds the upper one at (1, 2)')
+
+
+def test_switching_initial_mode_range(tmp_path):
+    """Check the initial mode must be a graph mode."""
+    data = _data()
+    data['switching']['initial_mode'] = 4
+    _fails(_write(tmp_path, data), 'switching.initial_mode', 'must be <= 3')
+
+
+def test_other_switching_laws(tmp_path):
+    """Check the semi_markov, markov and fixed laws load and validate."""
+    data = _data()
+    data['switching'] = {'law': 'semi_markov', 'initial_mode': 2,
+                         'jump': [[0, 0.5, 0.5], [0.3, 0, 0.7], [1, 0, 0]],
+                         'sojourn': [{'law': 'weibull', 'shape': 2, 'scale': 4},
+                                     {'law': 'exponential', 'rate': 0.5},
+                                     {'law': 'uniform', 'low': 1, 'high': 3}]}
+    sc = load_scenario(_write(tmp_path, data, 'sm.yaml'))
+    assert sc.initial_mode == 1 and sc.switching.n_modes == 3
+    data['switching'] = {'law': 'markov', 'generator': [[0, 1, 1], [1, 0, 1], [1, 1, 0]]}
+    assert load_scenario(_write(tmp_path, data, 'mk.yaml')).switching.n_modes == 3
+    data['switching'] = {'law': 'fixed', 'schedule': [[0.0, 2], [10.0, 3]]}
+    sc = load_scenario(_write(tmp_path, data, 'fx.yaml'))
+    assert sc.initial_mode == 1
+    assert sc.switching.sample_path(40.0).mode_at(12.0) == 2
+    data['switching'] = {'law': 'fixed', 'schedule': [[1.0, 2]]}
+    _fails(_write(tmp_path, data), 'switching.schedule[1]', 'start at time 0.0')
+    data['switching'] = {'law': 'semi_markov', 'jump': [[0, 1, 0], [0, 0, 1], [1, 0, 0]],
+                         'sojourn': [{'law': 'weibull', 'shape': 2}] * 3}
+    _fails(_write(tmp_path, data), 'switching.sojourn[1].scale', 'missing required key')
+
+
+def test_unknown_observer_kind(tmp_path):
+    """Check an unknown observer kind is refused."""
+    data = _data()
+    data['observer'] = {'type': 'kalman'}
+    _fails(_write(tmp_path, data), 'observer', "unknown observer kind 'kalman'")
+
+
+def test_other_link_models(tmp_path):
+    """Check constant delay and Gilbert-Elliott loss load."""
+    data = _data()
+    data['links'] = {'delay': {'type': 'constant', 'value': 0.1},
+                     'loss': {'type': 'gilbert_elliott', 'p_gb': 0.05, 'p_bg': 0.5}}
+    sc = load_scenario(_write(tmp_path, data, 'ge.yaml'))
+    assert sc.link.max_delay() == 0.1 and sc.link.max_age is None
+    assert sc.link.loss == {'type': 'gilbert_elliott', 'p_gb': 0.05, 'p_bg': 0.5,
+                            'loss_good': 0.0, 'loss_bad': 1.0}
+    assert isinstance(sc.link.make_link(2, 3, 1), Link)
+
+
+def test_numeric_string_accepted(tmp_path):
+    """Check numbers PyYAML reads as strings are accepted."""
+    # PyYAML reads 1e-6 (no dot) as a string; numeric fields accept it.
+    text = DEFAULT.read_text().replace('feasibility_tolerance: 1.0e-6',
+                                       'feasibility_tolerance: 1e-6', 1)
+    load_scenario(_write(tmp_path, text, 'ok.yaml'))
+
+
+def test_bad_disturbance(tmp_path):
+    """Check disturbance length and evaluation errors."""
+    data = _data(EXAMPLE1)
+    data['agents']['disturbance'] = data['agents']['disturbance'][:3]
+    _fails(_write(tmp_path, data), 'agents.disturbance', 'expected 4 expressions')
+    data = _data(EXAMPLE1)
+    data['agents']['disturbance'][0] = 'log(t - 5)'
+    _fails(_write(tmp_path, data), 'agents.disturbance', 'math domain error')
+
+
+def test_raw_is_independent_copy(tmp_path):
+    """Check loading does not modify the given mapping."""
+    data = _data(EXAMPLE1)
+    before = copy.deepcopy(data)
+    scenario_from_dict(data, 'x')
+    assert data == before
+
+
+def test_max_age_below_delay(tmp_path):
+    """Check max_age must exceed the largest delay."""
+    data = _data()
+    data['links']['max_age'] = 0.3
+    _fails(_write(tmp_path, data), 'links.max_age', 'must exceed the largest delay 0.4 s')
