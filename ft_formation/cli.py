@@ -1,4 +1,5 @@
-"""The ``ft-formation`` command: offline runs, scenario checks, reports, live faults.
+"""
+The ``ft-formation`` command: offline runs, scenario checks, reports, live faults.
 
 Exit codes: 0 success, 1 a run or check that failed, 2 bad input (one line on stderr
 naming the file, the key and what is wrong).

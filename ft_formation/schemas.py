@@ -1,4 +1,5 @@
-"""The topic contracts in ``msg_schemas/``, read by the code (one source of truth).
+"""
+The topic contracts in ``msg_schemas/``, read by the code (one source of truth).
 
 Every node takes its topic names, message types, QoS and the list of drop reasons from
 these files, and the telemetry vector layout from their ``labels`` sections; a test proves
@@ -57,7 +58,8 @@ def drop_reasons(name: str) -> tuple[str, ...]:
 
 
 def labels(name: str, sizes: dict[str, int], neighbours: tuple[int, ...] = ()) -> list[str]:
-    """Build the label list of a labelled-vector message.
+    """
+    Build the label list of a labelled-vector message.
 
     Parameters
     ----------
@@ -72,6 +74,7 @@ def labels(name: str, sizes: dict[str, int], neighbours: tuple[int, ...] = ()) -
     -------
     list of str
         ``'<group>.<k>'`` labels in schema order; scalar groups are labelled by name.
+
     """
     out: list[str] = []
     for group, size in load_schema(name)['labels'].items():

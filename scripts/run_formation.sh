@@ -44,7 +44,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}
 
 # The scenario is validated once here: a bad file stops the run before any node starts.
-info=$(ft-formation info "$scenario" ${duration:+--duration "$duration"}) || exit 2
+info=$( ft_exec ft-formation info "$scenario" ${duration:+--duration "$duration"} ) || exit 2
 read -r name n_agents run_s <<<"$info"
 out=${out:-$REPO/runs/$name}
 mkdir -p "$out/logs"
@@ -121,5 +121,5 @@ if [ "$status" -ne 0 ] || [ ! -f "$out/summary.json" ]; then
     tail -n 5 "$out/logs/recorder.log" >&2
     exit 1
 fi
-ft-formation show "$out/summary.json"
+( ft_exec ft-formation show "$out/summary.json" )
 echo "bag: $out/bag   summary: $out/summary.json   plot: $out/formation.png"

@@ -26,6 +26,8 @@
 #   FT_FORMATION_FORCE_WHEELS=1   use the wheels even where /opt/ros/jazzy exists
 #   FT_FORMATION_ROS_SETUP=FILE   ROS setup file for system mode (/opt/ros/jazzy/setup.bash)
 #   FT_PYTHON=EXE                 interpreter for a wheels-mode venv (default python3)
+#   FT_PIP_CONSTRAINT=FILE        extra pip constraints (e.g. numpy==1.26.4 to mimic
+#                                 Ubuntu 24.04's Jazzy in wheels mode)
 #   FT_SETUP_ALWAYS_BUILD=1       run colcon build even when nothing changed
 
 _ft_setup_repo() {
@@ -133,6 +135,9 @@ _ft_setup_work() (
         if [ -n "$np_version" ]; then
             echo "numpy==$np_version" >>"$constraints.new"
         fi
+    fi
+    if [ -n "${FT_PIP_CONSTRAINT:-}" ]; then
+        cat "$FT_PIP_CONSTRAINT" >>"$constraints.new" || fail "reading FT_PIP_CONSTRAINT"
     fi
     mv "$constraints.new" "$constraints"
     req_hash=$({

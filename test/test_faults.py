@@ -205,7 +205,7 @@ def test_failure_distribution_in_range(lo, mid, hi, p, k):
     f = FailureDistribution(lo, rho_tilde, rho_max, p, 0.5, 0, 0, 0)
     xi, rho = f.draw(k)
     assert lo <= rho <= rho_max
-    assert lo <= f.expected() <= rho_max
+    assert lo - 1e-12 <= f.expected() <= rho_max + 1e-12  # Eq. (5) in floating point
     if p == 0.0:
         assert not xi
     if p == 1.0:

@@ -3,12 +3,11 @@
 import json
 import math
 
+from ft_formation.core import metrics
+from ft_formation.core.trace import Trace
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
-
-from ft_formation.core import metrics
-from ft_formation.core.trace import Trace
 
 
 def make_trace(n_agents=2, n_ticks=201, n=4, q=2, dt=0.05, name='synthetic'):
@@ -22,7 +21,7 @@ def make_trace(n_agents=2, n_ticks=201, n=4, q=2, dt=0.05, name='synthetic'):
         r=np.zeros((n_ticks, n)),
         u_cmd=np.zeros(shape_q), u=np.zeros(shape_q), f_true=np.zeros(shape_q),
         f_hat=np.zeros(shape_q), mode=np.ones((n_agents, n_ticks), dtype=int),
-        used_stamp=[dict() for _ in range(n_agents)])
+        used_stamp=[{} for _ in range(n_agents)])
 
 
 def test_error_norm_full_and_position():

@@ -7,9 +7,9 @@ from pathlib import Path
 import subprocess
 import time
 
+from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_executable
 import pytest
 
-from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_executable
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
@@ -24,7 +24,7 @@ def _start(group, exe, args, env, tmp_path):
 
 def test_bad_scenario_exits_2_with_one_line(tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text(EXAMPLE1.read_text().replace('count: 4', 'count: 4\n    colour: red', 1))
+    bad.write_text(EXAMPLE1.read_text().replace('count: 4', 'count: 4\n  colour: red', 1))
     for exe, extra in (('agent', ['-p', 'agent_id:=1']), ('topology_manager', []),
                        ('fault_injector', []), ('reference', []), ('recorder', [])):
         proc = subprocess.run(
@@ -47,7 +47,7 @@ def test_agent_id_out_of_range_exits_2():
 
 @pytest.fixture
 def ros_node():
-    """An rclpy node of the test process in a fresh isolated domain."""
+    """Yield an rclpy node of the test process in a fresh isolated domain."""
     env = isolated_ros_env()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy

@@ -1,4 +1,5 @@
-"""The recorder node as a separate process: bag contents, self-stop and signals.
+"""
+The recorder node as a separate process: bag contents, self-stop and signals.
 
 The test process plays the other nodes: it publishes a latched topology message (the
 run's start time) and a few telemetry / output messages, then reads the MCAP bag back
@@ -65,7 +66,8 @@ def scenario_file(tmp_path):
 class Player:
     """The test's own ROS node: publishes what the run's nodes would."""
 
-    def __init__(self, env):
+    def __init__(self, env, extra=()):
+        """Create the node in its own context and domain, with its publishers."""
         import rclpy
         from rclpy.context import Context
         from ft_formation import schemas
@@ -84,6 +86,9 @@ class Player:
             topic = schemas.topic(name, agent)
             self.pubs[topic] = self.node.create_publisher(message_class(name), topic,
                                                           qos_for(name))
+        for topic in extra:
+            self.pubs[topic] = self.node.create_publisher(message_class('topology'), topic,
+                                                          10)
 
     def wait_for_recorder(self, proc, timeout=20.0) -> None:
         """Wait until the recorder has subscribed to every topic we publish."""
@@ -150,10 +155,12 @@ class Player:
         self.rclpy.shutdown(context=self.context)
 
 
-def start_recorder(env, scenario, out_dir):
+def start_recorder(env, scenario, out_dir, extra_topics=()):
     """Start the recorder as its own process (own process group)."""
     cmd = [sys.executable, '-m', 'ft_formation.nodes.recorder', '--ros-args',
            '-p', f'scenario:={scenario}', '-p', f'out_dir:={out_dir}']
+    if extra_topics:
+        cmd += ['-p', 'extra_topics:=[' + ', '.join(f"'{t}'" for t in extra_topics) + ']']
     return subprocess.Popen(cmd, env=env, cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
@@ -226,16 +233,25 @@ def check_summary(out_dir):
     return summary
 
 
-def run_case(env, scenario_file, tmp_path, stop_signal=None):
-    """Start the recorder, play the run, optionally signal it; return output and rc."""
+def run_case(env, scenario_file, tmp_path, stop_signal=None, extra=False):
+    """
+    Start the recorder, play the run, optionally signal it; return output and rc.
+
+    With ``extra``, the recorder also records ``/chatter`` (type given) and ``/auto``
+    (type looked up in the graph), and one String is published on each.
+    """
     out_dir = tmp_path / 'out'
-    proc = start_recorder(env, scenario_file, out_dir)
-    player = Player(env)
+    topics = ('/chatter', '/auto') if extra else ()
+    proc = start_recorder(env, scenario_file, out_dir,
+                          ('/chatter:std_msgs/msg/String', '/auto') if extra else ())
+    player = Player(env, topics)
     try:
         player.wait_for_recorder(proc)
         start = player.now() + START_DELAY
         topology = player.publish_topology(start)
         sent = player.publish_telemetry(start)
+        for topic in topics:
+            player.pubs[topic].publish(player.message_class('topology')(data=topic))
         began = time.monotonic()
         if stop_signal is not None:
             time.sleep(1.0)
@@ -252,13 +268,15 @@ def run_case(env, scenario_file, tmp_path, stop_signal=None):
 def test_recorder_stops_by_itself_after_duration(ros_test_env, scenario_file, tmp_path):
     """Record, stop once t > duration + 1 s, then write the summary; exit 0."""
     out_dir, rc, output, sent, topology, elapsed = run_case(
-        ros_test_env, scenario_file, tmp_path)
+        ros_test_env, scenario_file, tmp_path, extra=True)
     assert rc == 0, output
     # it must have waited for the scenario's end: start delay + duration + 1 s
     assert elapsed >= START_DELAY + DURATION + 1.0 - 0.5, output
     assert 'stopped by duration' in output
     assert '/agent_1/telemetry: 7' in output
-    check_bag(out_dir, sent, topology)
+    messages = check_bag(out_dir, sent, topology)
+    for topic in ('/chatter', '/auto'):
+        assert [m.data for _, m in messages[topic]] == [topic]
     summary = check_summary(out_dir)
     assert summary['recorder']['stopped_by'] == 'duration'
 
@@ -266,7 +284,7 @@ def test_recorder_stops_by_itself_after_duration(ros_test_env, scenario_file, tm
 @pytest.mark.parametrize('stop_signal', [signal.SIGTERM, signal.SIGINT],
                          ids=['SIGTERM', 'SIGINT'])
 def test_recorder_closes_the_bag_on_a_signal(ros_test_env, scenario_file, tmp_path,
-                                            stop_signal):
+                                             stop_signal):
     """On SIGTERM / SIGINT mid-run: a valid MCAP, the summary, exit 0."""
     out_dir, rc, output, sent, topology, elapsed = run_case(
         ros_test_env, scenario_file, tmp_path, stop_signal)

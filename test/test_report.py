@@ -5,11 +5,10 @@ from pathlib import Path
 import subprocess
 import sys
 
-import numpy as np
-
 from ft_formation.core.trace import Trace
 from ft_formation.report.plot import plot_run
 from ft_formation.report.summary import format_headline, write_summary
+import numpy as np
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 

@@ -1,17 +1,17 @@
-"""Integration: the default scenario as separate node processes, read back from the bag.
+"""
+Integration: the default scenario as separate node processes, read back from the bag.
 
 One run of ``scripts/run_formation.sh`` (real processes, real DDS, the recorder's MCAP
 bag) is shared by the tests of this module; each test asserts one promise of the run.
 """
 
-import os
 from pathlib import Path
 import subprocess
 
+from ft_formation.launch_util import isolated_ros_env
 import numpy as np
 import pytest
 
-from ft_formation.launch_util import isolated_ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'params' / 'default.yaml'
@@ -100,7 +100,9 @@ def test_faults_were_applied_and_estimated(ros_trace, scenario):
 
 def test_topology_switched(ros_trace, offline_trace):
     assert len(offline_trace.switches) >= 2, 'scenario seed gives no switch: pick another'
-    assert len(ros_trace.switches) == len(offline_trace.switches)
+    in_run = [s for s in ros_trace.switches if s[0] <= DURATION]
+    assert [m for _, m in in_run] == [m for _, m in offline_trace.switches]
+    assert np.allclose([t for t, _ in in_run], [t for t, _ in offline_trace.switches])
     used = set(np.unique(ros_trace.mode[ros_trace.mode > 0]))
     assert len(used) >= 2, used
 
@@ -120,7 +122,8 @@ def test_every_delivered_sample_was_delayed_at_least_tau(ros_trace, scenario):
 
 
 def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
-    """Parity: per-agent RMS formation error within 10 % + 0.02 of the offline run.
+    """
+    Parity: per-agent RMS formation error within 10 % + 0.02 of the offline run.
 
     Differences come from the transport (a sample arriving after the tick at which its
     artificial delay expired is used one period later) and from mode switches reaching

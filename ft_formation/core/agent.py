@@ -1,4 +1,5 @@
-"""One agent's control period, shared by the ROS agent node and the offline engine.
+"""
+One agent's control period, shared by the ROS agent node and the offline engine.
 
 The order of one period follows DESIGN.md: inbox (link model), measurement, observer
 update, controller (seed 000, Eq. (7) with the feed-forward of Eq. (14) and the observer's
@@ -9,18 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ft_formation import schemas
 from ft_formation.core.controller import FormationController
 from ft_formation.core.faults import ActuatorFaults, fault_from_spec
 from ft_formation.core.observer import make_observer
 from ft_formation.core.plant import LinearPlant
+import numpy as np
 
 
 @dataclass
 class StepResult:
-    """What one control period produced.
+    """
+    What one control period produced.
 
     Attributes
     ----------
@@ -32,6 +33,7 @@ class StepResult:
         ``xi_i = x_hat_i - h_i`` at ``t``: what neighbours need for Eq. (7) of seed 000.
     telemetry_names, telemetry_values : list of str, ndarray
         The labelled telemetry vector of ``msg_schemas/agent_telemetry.yaml``.
+
     """
 
     tick: int
@@ -42,7 +44,8 @@ class StepResult:
 
 
 class AgentCore:
-    """Agent ``index`` (0-based) of a scenario: plant, observer, controller, faults, inbox.
+    """
+    Agent ``index`` (0-based) of a scenario: plant, observer, controller, faults, inbox.
 
     Parameters
     ----------
@@ -50,6 +53,7 @@ class AgentCore:
         The loaded, validated scenario.
     index : int
         0-based agent index (agent id ``index + 1``).
+
     """
 
     def __init__(self, scenario, index: int):
@@ -107,7 +111,8 @@ class AgentCore:
         return self.graph.in_neighbours(self.index)
 
     def receive(self, sender: int, stamp: float, seq: int, payload) -> bool:
-        """Offer a neighbour sample to its link; False if the link is not active now.
+        """
+        Offer a neighbour sample to its link; False if the link is not active now.
 
         Links follow the topology: a sample from an agent that is not an in-neighbour in
         the current mode is not transmitted (and not counted).

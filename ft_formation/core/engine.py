@@ -1,4 +1,5 @@
-"""Offline engine: the same agent objects, one process, an in-memory bus.
+"""
+Offline engine: the same agent objects, one process, an in-memory bus.
 
 The bus applies nothing itself: every sample goes to the receiver's own link model
 (:mod:`ft_formation.core.channel`), exactly as in a ROS run; the switching path and the
@@ -10,10 +11,9 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from ft_formation.core.agent import AgentCore
 from ft_formation.core.trace import TraceBuilder
+import numpy as np
 
 
 def switching_path(scenario):
@@ -24,7 +24,8 @@ def switching_path(scenario):
 
 
 def simulate(scenario, duration: float | None = None, progress=None):
-    """Run a scenario offline and return its :class:`~ft_formation.core.trace.Trace`.
+    """
+    Run a scenario offline and return its :class:`~ft_formation.core.trace.Trace`.
 
     Parameters
     ----------
@@ -34,6 +35,7 @@ def simulate(scenario, duration: float | None = None, progress=None):
         Override of ``scenario.duration`` (s).
     progress : callable, optional
         Called as ``progress(t, duration)`` about once per simulated second.
+
     """
     duration = scenario.duration if duration is None else float(duration)
     n_ticks = int(round(duration / scenario.dt)) + 1

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 
 class ConfigError(ValueError):
-    """A scenario, parameter or gain file that cannot be used.
+    """
+    A scenario, parameter or gain file that cannot be used.
 
     Parameters
     ----------
@@ -14,6 +15,7 @@ class ConfigError(ValueError):
         What is wrong, in one line.
     file : str, optional
         The file the key was read from.
+
     """
 
     def __init__(self, key: str, message: str, file: str | None = None):

@@ -1,4 +1,5 @@
-"""The record of a run: one array per telemetry group, aligned on the control ticks.
+"""
+The record of a run: one array per telemetry group, aligned on the control ticks.
 
 Both shells fill a :class:`Trace` from the same labelled telemetry vectors (the layout of
 ``msg_schemas/agent_telemetry.yaml``): the offline engine directly, a ROS run from the
@@ -18,7 +19,8 @@ INPUT_GROUPS = ('u_cmd', 'u', 'f_true', 'f_hat')
 
 @dataclass
 class Trace:
-    """Arrays of one run, agent-major.
+    """
+    Arrays of one run, agent-major.
 
     Attributes
     ----------
@@ -47,6 +49,7 @@ class Trace:
         ``(time, mode)`` of the topology process, 1-based modes.
     meta : dict
         Anything else worth keeping (seed, source: 'offline' or 'ros', ...).
+
     """
 
     name: str
@@ -79,7 +82,8 @@ class Trace:
 
 
 class TraceBuilder:
-    """Collect labelled telemetry vectors tick by tick into a :class:`Trace`.
+    """
+    Collect labelled telemetry vectors tick by tick into a :class:`Trace`.
 
     Parameters
     ----------
@@ -93,6 +97,7 @@ class TraceBuilder:
         Control period (s).
     n_ticks : int
         Number of ticks of the run (ticks beyond it are ignored).
+
     """
 
     def __init__(self, name: str, agent_ids, n: int, q: int, dt: float, n_ticks: int):

@@ -1,4 +1,5 @@
-"""ROS 2 node of one agent: ``ros2 run ft_formation agent --ros-args -p agent_id:=3 ...``.
+"""
+ROS 2 node of one agent: ``ros2 run ft_formation agent --ros-args -p agent_id:=3 ...``.
 
 The node is a thin shell: it turns messages into calls of
 :class:`ft_formation.core.agent.AgentCore` (the object the offline engine steps too) and
@@ -12,16 +13,16 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
-from rclpy.node import Node
-
 from ft_formation import schemas
 from ft_formation.core.agent import AgentCore
 from ft_formation.core.errors import ConfigError
 from ft_formation.ros.common import (
-    Diagnostics, load_scenario_param, run_node, RunClock, seconds_to_stamp,
+    Diagnostics, int_param, load_scenario_param, run_node, RunClock, seconds_to_stamp,
     stamp_to_seconds)
 from ft_formation.ros.qos import message_class, qos_for
+import numpy as np
+from rclpy.node import Node
+
 
 FUTURE_TOLERANCE = 0.5  # s; msg_schemas/agent_output.yaml, reason 'malformed'
 
@@ -31,7 +32,7 @@ class AgentNode(Node):
 
     def __init__(self):
         super().__init__('agent')
-        self.agent_id = int(self.declare_parameter('agent_id', 0).value)
+        self.agent_id = int_param(self, 'agent_id', 0)
         self.scenario = load_scenario_param(self)
         if not 1 <= self.agent_id <= self.scenario.n_agents:
             raise ConfigError('agent_id', f'must be in 1..{self.scenario.n_agents}, got '

@@ -1,4 +1,5 @@
-"""ROS 2 node that owns the actuator faults of every agent.
+r"""
+ROS 2 node that owns the actuator faults of every agent.
 
 ``ros2 run ft_formation fault_injector --ros-args -p scenario:=FILE``
 
@@ -6,7 +7,7 @@ It publishes each agent's fault specs, latched, on ``/agent_<i>/fault_state``
 (``msg_schemas/fault_state.yaml``): the scenario's schedule at start, then every change
 commanded live on ``/fault_injector/command``, e.g.::
 
-    ros2 topic pub --once /fault_injector/command std_msgs/msg/String \\
+    ros2 topic pub --once /fault_injector/command std_msgs/msg/String \
       "{data: 'agent=2 channel=1 type=loe value=0.5 start=now'}"
 
 A command that fails validation (:func:`ft_formation.core.faults.fault_from_spec`) is
@@ -19,12 +20,11 @@ from __future__ import annotations
 
 import json
 
-from rclpy.node import Node
-
 from ft_formation import schemas
 from ft_formation.core.faults import fault_from_spec, parse_command
 from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, RunClock
 from ft_formation.ros.qos import message_class, qos_for
+from rclpy.node import Node
 
 
 class FaultInjector(Node):
@@ -37,7 +37,7 @@ class FaultInjector(Node):
         n = self.scenario.n_agents
         self.specs = {i: [dict(s) for s in self.scenario.faults if int(s['agent']) == i]
                       for i in range(1, n + 1)}
-        self.revision = {i: 0 for i in self.specs}
+        self.revision = dict.fromkeys(self.specs, 0)
         self._string = message_class('fault_state')
         self._pubs = {i: self.create_publisher(self._string, schemas.topic('fault_state', i),
                                                qos_for('fault_state'))

@@ -35,20 +35,20 @@ import signal
 import sys
 from typing import Callable
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-import rclpy
-from rclpy.node import Node
-from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
-import yaml
-
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
 from ft_formation.report.bag import topic_counts, trace_from_bag
 from ft_formation.report.summary import format_headline, write_summary
 from ft_formation.ros.common import Diagnostics, load_scenario_param
 from ft_formation.ros.qos import message_class, qos_for
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+import yaml
 
 #: rosbag2 metadata version written: 9 is what Jazzy's rosbag2 (0.26) writes and reads
 #: (QoS profiles stored by policy name, rosbag2 PR #1476); rosbags writes 8 or 9.
@@ -102,8 +102,11 @@ def _tau_of(link) -> Callable[[float], float] | None:
             value = float(delay['value'])
             return lambda stamp: value
         if kind == 'function':
+            # The link model clips the function into [0, max] (core.channel.FunctionDelay).
             from ft_formation.core.expr import TimeFunction
-            return TimeFunction(delay['expr'])
+            fn = TimeFunction(delay['expr'])
+            high = float(delay.get('max') or math.inf)
+            return lambda stamp: min(max(fn(stamp), 0.0), high)
     except Exception:  # noqa: BLE001 - the delay check is optional
         return None
     return None
@@ -147,29 +150,6 @@ def _read_numbers(path: str) -> ScenarioInfo:
         raise ConfigError('agents.count/rate/duration', 'must be positive', path)
     name = str(data.get('name') or Path(path).stem)
     return ScenarioInfo(name, count, n, q, 1.0 / rate, duration)
-
-
-def read_scenario(path: str) -> ScenarioInfo:
-    """
-    Return the recorder's view of the scenario file ``path``.
-
-    Uses :func:`ft_formation.core.scenario.load_scenario` (full validation); falls back
-    to reading the few numbers with ``yaml.safe_load`` if that module is not importable.
-
-    Raises
-    ------
-    ConfigError
-        The file, the key and what is wrong.
-
-    """
-    try:
-        from ft_formation.core.scenario import load_scenario
-    except ImportError:
-        return _read_numbers(path)
-    scenario = load_scenario(path)
-    return ScenarioInfo(scenario.name, int(scenario.n_agents), int(scenario.model.n),
-                        int(scenario.model.q), float(scenario.dt),
-                        float(scenario.duration), _tau_of(scenario.link))
 
 
 def schema_topics(n_agents: int) -> list[tuple[str, str]]:
@@ -273,11 +253,14 @@ class RecorderNode(Node):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
 
-        self.info = _scenario_from_params(self)
-        out_dir = self.declare_parameter('out_dir', '').value or f'runs/{self.info.name}'
-        extra = self.declare_parameter(
-            'extra_topics', [],
-            ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY)).value
+        try:
+            self.info = _scenario_from_params(self)
+            out_dir = (self.declare_parameter('out_dir', '').value
+                       or f'runs/{self.info.name}')
+            # Declared by type: a default of [] would make rclpy infer a byte array.
+            extra = self.declare_parameter('extra_topics', Parameter.Type.STRING_ARRAY).value
+        except ParameterException as exc:
+            raise ConfigError('parameters', str(exc), file='--ros-args') from None
         self.out_dir = Path(out_dir)
         try:
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -286,9 +269,14 @@ class RecorderNode(Node):
                               file='--ros-args') from None
         self.bag_path = free_bag_path(self.out_dir)
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._writer = Writer(self.bag_path, version=BAG_VERSION,
-                              storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
+        try:
+            writer = Writer(self.bag_path, version=BAG_VERSION,
+                            storage_plugin=StoragePlugin.MCAP)
+            writer.open()
+        except Exception as exc:  # noqa: BLE001 - one line, exit 2, as for bad input
+            raise ConfigError('out_dir', f'cannot open the bag {self.bag_path}: {exc}',
+                              file='--ros-args') from None
+        self._writer = writer
         self.diagnostics = Diagnostics(self, 'recorder', extra=self._diagnostic_values)
         topology_topic = schemas.topic('topology')
         for topic, name in schema_topics(self.info.n_agents):
@@ -471,7 +459,9 @@ def main(args=None) -> int:
     def on_signal(signum, _frame):
         stop['signal'] = signal.Signals(signum).name
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # Kept installed until the process exits: a late signal must not interrupt the end.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
     node = None
     try:
         rclpy.init(args=sys.argv if args is None else args,
@@ -495,8 +485,6 @@ def main(args=None) -> int:
             node.close_quietly()
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 if __name__ == '__main__':

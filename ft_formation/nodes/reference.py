@@ -1,4 +1,5 @@
-"""ROS 2 node that publishes the formation centre r(t).
+"""
+ROS 2 node that publishes the formation centre r(t).
 
 ``ros2 run ft_formation reference --ros-args -p scenario:=FILE [-p rate:=10.0]``
 
@@ -9,12 +10,11 @@ evaluate it from the scenario themselves; this node publishes the same r(t) for
 
 from __future__ import annotations
 
-from rclpy.node import Node
-
 from ft_formation import schemas
 from ft_formation.ros.common import (
-    Diagnostics, load_scenario_param, run_node, RunClock, seconds_to_stamp)
+    Diagnostics, float_param, load_scenario_param, run_node, RunClock, seconds_to_stamp)
 from ft_formation.ros.qos import message_class, qos_for
+from rclpy.node import Node
 
 
 class ReferenceNode(Node):
@@ -23,7 +23,7 @@ class ReferenceNode(Node):
     def __init__(self):
         super().__init__('reference')
         self.scenario = load_scenario_param(self)
-        rate = float(self.declare_parameter('rate', 10.0).value)
+        rate = float_param(self, 'rate', 10.0)
         self.clock = RunClock(self)
         self._type = message_class('reference')
         self._pub = self.create_publisher(self._type, schemas.topic('reference'),

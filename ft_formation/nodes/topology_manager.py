@@ -1,4 +1,5 @@
-"""ROS 2 node that switches the communication graph and sets the run's clock.
+"""
+ROS 2 node that switches the communication graph and sets the run's clock.
 
 ``ros2 run ft_formation topology_manager --ros-args -p scenario:=FILE [-p start_delay:=3.0]``
 
@@ -12,12 +13,12 @@ from __future__ import annotations
 
 import json
 
-from rclpy.node import Node
-
 from ft_formation import schemas
 from ft_formation.core.engine import switching_path
-from ft_formation.ros.common import Diagnostics, load_scenario_param, ros_now, run_node
+from ft_formation.ros.common import (
+    Diagnostics, float_param, load_scenario_param, ros_now, run_node)
 from ft_formation.ros.qos import message_class, qos_for
+from rclpy.node import Node
 
 
 class TopologyManager(Node):
@@ -26,7 +27,7 @@ class TopologyManager(Node):
     def __init__(self):
         super().__init__('topology_manager')
         self.scenario = load_scenario_param(self)
-        delay = float(self.declare_parameter('start_delay', 3.0).value)
+        delay = float_param(self, 'start_delay', 3.0)
         self.path = switching_path(self.scenario)
         self.start_time = ros_now(self) + delay
         self._next = 0

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
-
-import numpy as np
+import re
 
 from ft_formation import schemas
 from ft_formation.core.trace import TraceBuilder
+import numpy as np
 
 _AGENT = re.compile(r'^agent_(\d+)$')
 _LINK_KEY = re.compile(r'^link\.(\d+)\.([A-Za-z_]+)$')

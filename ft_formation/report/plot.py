@@ -10,9 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ft_formation.core import metrics
+import numpy as np
 
 #: Number of instants at which the formation shape is drawn in the plane panel.
 SHAPE_INSTANTS = 5
@@ -87,7 +86,7 @@ def _errors(ax, trace, colours) -> None:
             ax.axvline(onset, color=colours[a], ls=':', lw=1.4,
                        label=None if marked else 'fault onset')
             ax.annotate(f'fault {trace.agent_ids[a]}', (onset, 1.0),
-                        xycoords=('data', 'axes fraction'), xytext=(3, -12),
+                        xycoords=('data', 'axes fraction'), xytext=(3, -12 - 11 * a),
                         textcoords='offset points', fontsize=8, color=colours[a])
             marked = True
     positive = norms[np.isfinite(norms) & (norms > 0)]

@@ -4,29 +4,65 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import signal
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
 from ft_formation.ros.qos import message_class, qos_for
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+
+def _param(node: Node, name: str, default, convert, what: str):
+    """Declare ``name`` with any type allowed and convert it, or raise ConfigError."""
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    value = node.declare_parameter(name, default, descriptor).value
+    try:
+        out = convert(value)
+    except (TypeError, ValueError):
+        raise ConfigError(name, f'must be {what}, got {value!r}', file='--ros-args') from None
+    if isinstance(out, float) and not math.isfinite(out):
+        raise ConfigError(name, f'must be finite, got {value!r}', file='--ros-args')
+    return out
+
+
+def float_param(node: Node, name: str, default: float) -> float:
+    """Return parameter ``name`` as a float (``-p x:=4`` and ``-p x:=4.0`` both work)."""
+    return _param(node, name, float(default), float, 'a number')
+
+
+def int_param(node: Node, name: str, default: int) -> int:
+    """Return parameter ``name`` as an integer (``-p agent_id:=3``)."""
+    def convert(value):
+        number = float(value)
+        if not number.is_integer():
+            raise ValueError(value)
+        return int(number)
+    return _param(node, name, int(default), convert, 'an integer')
+
+
+def str_param(node: Node, name: str, default: str = '') -> str:
+    """Return parameter ``name`` as a string."""
+    return _param(node, name, str(default), str, 'a string')
 
 
 def load_scenario_param(node: Node):
     """Declare the ``scenario`` parameter and load the file it names."""
     from ft_formation.core.scenario import load_scenario
-    path = node.declare_parameter('scenario', '').value
+    path = str_param(node, 'scenario', '')
     if not path:
         raise ConfigError('scenario', 'parameter not set (use -p scenario:=FILE)',
                           file='--ros-args')
     scenario = load_scenario(path)
-    duration = float(node.declare_parameter('duration', 0.0).value)
-    if duration < 0.0 or duration != duration:
-        raise ConfigError('duration', f'must be > 0 (0: the file\'s), got {duration}',
+    duration = float_param(node, 'duration', 0.0)
+    if duration < 0.0:
+        raise ConfigError('duration', f'must be > 0 (0 keeps the file value), got {duration}',
                           file='--ros-args')
     if duration > 0.0:
         scenario = dataclasses.replace(scenario, duration=duration)
@@ -51,7 +87,8 @@ def ros_now(node: Node) -> float:
 
 
 class RunClock:
-    """The run's time origin, learned from the latched topology message.
+    """
+    The run's time origin, learned from the latched topology message.
 
     Scenario time is ``t = now - start_time``, where ``start_time`` is chosen by the
     topology manager (the run's clock master) and carried in ``/formation/topology``.
@@ -129,16 +166,30 @@ class Diagnostics:
 
 
 def run_node(factory, args=None) -> int:
-    """Create the node with ``factory(context_args)`` and spin it until shutdown.
-
-    A configuration error ends the program at start with one line on stderr and exit
-    code 2; Ctrl-C and SIGTERM end it cleanly with 0.
     """
-    rclpy.init(args=args)
+    Create the node with ``factory()`` and spin it until SIGINT or SIGTERM.
+
+    rclpy's own signal handlers are disabled: they invalidate the context while a
+    callback may still be publishing. Here a signal only sets a flag; the loop then ends,
+    the node's ``close()`` runs with a valid context, and the process exits 0. A
+    configuration error ends the program at start with one line on stderr and exit 2.
+    """
+    stop = []
+
+    def request_stop(signum, frame):
+        stop.append(signum)
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+            if getattr(node, 'finished', False):
+                break
     except ConfigError as err:
         print(f'error: {err}', file=sys.stderr)
         return 2
@@ -152,4 +203,6 @@ def run_node(factory, args=None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return 0
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return int(getattr(node, 'exit_code', 0) or 0)
