@@ -4,16 +4,16 @@ import math
 import random
 import time
 
+from ft_formation.core import channel
+from ft_formation.core.channel import (
+    BernoulliLoss, ConstantDelay, counter_uniforms, DOMAIN_LINK, FunctionDelay,
+    GilbertElliottLoss, Link, NoDelay, NoLoss, UniformDelay)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 from scipy.stats import binomtest
 
-from ft_formation.core import channel
-from ft_formation.core.channel import (
-    BernoulliLoss, ConstantDelay, counter_uniforms, DOMAIN_LINK, FunctionDelay,
-    GilbertElliottLoss, Link, NoDelay, NoLoss, UniformDelay)
 
 EPS = 1e-12
 

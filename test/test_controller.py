@@ -1,9 +1,9 @@
 """Tests of the formation protocol (seed 000, Eq. (7)), psi (Eq. (14)) and Eq. (15)."""
 
+from ft_formation.core.controller import feasibility_residual, FormationController
 import numpy as np
 import pytest
 
-from ft_formation.core.controller import FormationController, feasibility_residual
 
 # seed 000, Example 1: two double integrators, x = [pE, vE, pN, vN]
 A = np.kron(np.eye(2), [[0.0, 1.0], [0.0, 0.0]])

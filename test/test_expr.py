@@ -4,12 +4,12 @@ import math
 import pickle
 import timeit
 
+from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
 
 TS = [-3.7, -1.0, 0.0, 0.25, 1.0, 2.5, 10.0, 123.4]
 

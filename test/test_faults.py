@@ -3,19 +3,19 @@
 import math
 import warnings
 
+from ft_formation.core.faults import (
+    ActuatorFaults, Bias, ChannelFault, FailureDistribution, fault_from_spec, FaultSpecError,
+    Float, LockInPlace, LossOfEffectiveness, parse_command)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 from scipy.stats import binomtest
 
-from ft_formation.core.faults import (
-    ActuatorFaults, Bias, ChannelFault, FailureDistribution, FaultSpecError, Float,
-    LockInPlace, LossOfEffectiveness, fault_from_spec, parse_command)
 
 TIMES = np.linspace(0.0, 30.0, 301)
 
-FD = dict(rho_min=0.65, rho_tilde=0.8, rho_max=0.9, serious_prob=0.3, redraw_period=1.0)
+FD = {'rho_min': 0.65, 'rho_tilde': 0.8, 'rho_max': 0.9, 'serious_prob': 0.3, 'redraw_period': 1.0}
 
 
 def outputs(fault, u=2.0, times=TIMES):
@@ -189,8 +189,8 @@ def test_failure_distribution_deterministic():
     b = FailureDistribution(**FD, seed=9, agent=2, channel=1)
     ks = [7, 3, 100, 3, 0]
     assert [a.draw(k) for k in ks] == [b.draw(k) for k in reversed(ks)][::-1]
-    for other in (dict(seed=10, agent=2, channel=1), dict(seed=9, agent=3, channel=1),
-                  dict(seed=9, agent=2, channel=0)):
+    for other in ({'seed': 10, 'agent': 2, 'channel': 1}, {'seed': 9, 'agent': 3, 'channel': 1},
+                  {'seed': 9, 'agent': 2, 'channel': 0}):
         c = FailureDistribution(**FD, **other)
         assert [c.draw(k) for k in range(20)] != [a.draw(k) for k in range(20)]
 
@@ -213,9 +213,9 @@ def test_failure_distribution_in_range(lo, mid, hi, p, k):
 
 
 @pytest.mark.parametrize('kwargs', [
-    dict(rho_min=0.0), dict(rho_min=0.85), dict(rho_max=1.1), dict(rho_tilde=0.95),
-    dict(serious_prob=-0.1), dict(serious_prob=1.5), dict(redraw_period=0.0),
-    dict(redraw_period=float('inf')), dict(rho_min=float('nan'))])
+    {'rho_min': 0.0}, {'rho_min': 0.85}, {'rho_max': 1.1}, {'rho_tilde': 0.95},
+    {'serious_prob': -0.1}, {'serious_prob': 1.5}, {'redraw_period': 0.0},
+    {'redraw_period': float('inf')}, {'rho_min': float('nan')}])
 def test_failure_distribution_validation(kwargs):
     """Reject bad failure-distribution parameters."""
     with pytest.raises(ValueError):
@@ -224,8 +224,8 @@ def test_failure_distribution_validation(kwargs):
 
 def test_failure_distribution_bad_indices():
     """Reject bad seed, agent or channel indices."""
-    for bad in (dict(seed=-1, agent=0, channel=0), dict(seed=0, agent=-1, channel=0),
-                dict(seed=0, agent=0, channel=0.5)):
+    for bad in ({'seed': -1, 'agent': 0, 'channel': 0}, {'seed': 0, 'agent': -1, 'channel': 0},
+                {'seed': 0, 'agent': 0, 'channel': 0.5}):
         with pytest.raises(ValueError):
             FailureDistribution(**FD, **bad)
 

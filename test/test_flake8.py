@@ -1,16 +1,4 @@
-# Copyright 2017 Open Source Robotics Foundation, Inc.
-#
-# Licensed under the Apache License, Version 2.0 (the "License");
-# you may not use this file except in compliance with the License.
-# You may obtain a copy of the License at
-#
-#     http://www.apache.org/licenses/LICENSE-2.0
-#
-# Unless required by applicable law or agreed to in writing, software
-# distributed under the License is distributed on an "AS IS" BASIS,
-# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
-# See the License for the specific language governing permissions and
-# limitations under the License.
+"""Lint the package with ament_flake8, using the settings a Jazzy build farm applies."""
 
 from pathlib import Path
 
@@ -18,15 +6,14 @@ from ament_flake8.main import main_with_errors
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-# Never lint the venv, the colcon workspace or build trees left in the repository.
+# The venv, the colcon workspace and run outputs are not ours to lint.
 EXCLUDES = [str(REPO / d) for d in ('.venv', '.ws', 'build', 'install', 'log', 'runs')]
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8(monkeypatch):
+    """Report every flake8 finding of the repository (ament's configuration)."""
     monkeypatch.chdir(REPO)
     rc, errors = main_with_errors(argv=['--exclude', *EXCLUDES])
-    assert rc == 0, \
-        'Found %d code style errors / warnings:\n' % len(errors) + \
-        '\n'.join(errors)
+    assert rc == 0, f'{len(errors)} flake8 findings:\n' + '\n'.join(errors)

@@ -1,11 +1,11 @@
 """Tests of the default gain design and the closed-loop check (seed 000, Eq. (16))."""
 
+from ft_formation.core.errors import GainError
+from ft_formation.core.gains import check_gains, design_default_gains
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
-from ft_formation.core.errors import GainError
-from ft_formation.core.gains import check_gains, design_default_gains
 
 A = np.kron(np.eye(2), [[0.0, 1.0], [0.0, 0.0]])
 B = np.kron(np.eye(2), [[0.0], [1.0]])

@@ -1,5 +1,6 @@
 """Tests of ft_formation.core.graph (seed 000, Sec. 2.1)."""
 
+from ft_formation.core.graph import Graph
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -8,7 +9,6 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
-from ft_formation.core.graph import Graph
 
 EX1_L = [[1, 0, 0, -1], [-1, 2, 0, -1], [0, -1, 1, 0], [-1, 0, 0, 1]]
 EX2_L1 = [[1, 0, 0, -1], [-1, 1, 0, 0], [0, -1, 1, 0], [0, 0, -1, 1]]

@@ -4,7 +4,7 @@ import json
 import math
 
 from ft_formation.core import metrics
-from ft_formation.core.trace import Trace
+from ft_formation.core.run_trace import Trace
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

@@ -1,8 +1,5 @@
 """Tests of the observer slot: extended-state Kalman observer, pass-through, registry."""
 
-import numpy as np
-import pytest
-
 from ft_formation.core.controller import FormationController
 from ft_formation.core.errors import GainError
 from ft_formation.core.observer import (
@@ -10,6 +7,9 @@ from ft_formation.core.observer import (
     register_observer,
 )
 from ft_formation.core.plant import LinearPlant
+import numpy as np
+import pytest
+
 
 A_DI = np.array([[0.0, 1.0], [0.0, 0.0]])
 B_DI = np.array([[0.0], [1.0]])

@@ -1,16 +1,4 @@
-# Copyright 2015 Open Source Robotics Foundation, Inc.
-#
-# Licensed under the Apache License, Version 2.0 (the "License");
-# you may not use this file except in compliance with the License.
-# You may obtain a copy of the License at
-#
-#     http://www.apache.org/licenses/LICENSE-2.0
-#
-# Unless required by applicable law or agreed to in writing, software
-# distributed under the License is distributed on an "AS IS" BASIS,
-# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
-# See the License for the specific language governing permissions and
-# limitations under the License.
+"""Check docstrings with ament_pep257 (the ROS 2 docstring conventions)."""
 
 from pathlib import Path
 
@@ -18,13 +6,12 @@ from ament_pep257.main import main
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-# Never lint the venv, the colcon workspace or build trees left in the repository.
 EXCLUDES = [str(REPO / d) for d in ('.venv', '.ws', 'build', 'install', 'log', 'runs')]
 
 
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257(monkeypatch):
+    """Fail on any docstring finding in the package or its tests."""
     monkeypatch.chdir(REPO)
-    rc = main(argv=['.', 'test', '--exclude', *EXCLUDES])
-    assert rc == 0, 'Found code style errors / warnings'
+    assert main(argv=['.', 'test', '--exclude', *EXCLUDES]) == 0, 'pep257 findings above'

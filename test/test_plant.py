@@ -1,11 +1,11 @@
 """Tests of the exact zero-order-hold agent model (seed 000, Eq. (2))."""
 
+from ft_formation.core.plant import LinearPlant
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ft_formation.core.plant import LinearPlant
 
 A_DI = np.array([[0.0, 1.0], [0.0, 0.0]])
 B_DI = np.array([[0.0], [1.0]])

@@ -5,7 +5,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from ft_formation.core.trace import Trace
+from ft_formation.core.run_trace import Trace
 from ft_formation.report.plot import plot_run
 from ft_formation.report.summary import format_headline, write_summary
 import numpy as np

@@ -3,16 +3,16 @@
 import copy
 from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
-
 from ft_formation.core.channel import Link
 from ft_formation.core.controller import feasibility_residual
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.expr import VectorFunction
 from ft_formation.core.graph import Graph
 from ft_formation.core.scenario import load_scenario, Scenario, scenario_from_dict
+import numpy as np
+import pytest
+import yaml
+
 
 PARAMS = Path(__file__).resolve().parents[1] / 'params'
 DEFAULT = PARAMS / 'default.yaml'

@@ -2,16 +2,16 @@
 
 import math
 
+from ft_formation.core.switching import (
+    Deterministic, Exponential, FixedSchedule, Markov, SemiMarkov, SojournRates,
+    SwitchingPath, Uniform, Weibull,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from ft_formation.core.switching import (
-    Deterministic, Exponential, FixedSchedule, Markov, SemiMarkov, SojournRates,
-    SwitchingPath, Uniform, Weibull,
-)
 
 # seed 000, Example 2: bounds on lambda_ab(h), modes 1..3 -> rows/cols 0..2.
 EX2_LOW = np.array([[0.0, 0.1, 0.1], [0.4, 0.0, 0.6], [1.06, 1.2, 0.0]])

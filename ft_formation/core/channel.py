@@ -467,7 +467,7 @@ class Link:
                 raise ValueError(f'delay model {self.delay!r} has no {attr!r}')
         self.loss = copy.deepcopy(NoLoss() if loss is None else loss)
         if not hasattr(self.loss, 'lost'):
-            raise ValueError(f'loss model {self.loss!r} has no \'lost\'')
+            raise ValueError(f"loss model {self.loss!r} has no 'lost'")
         if hasattr(self.loss, 'reset'):
             self.loss.reset()
         self._stateful = bool(getattr(self.loss, 'stateful', False))

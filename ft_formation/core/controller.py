@@ -26,11 +26,11 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from ft_formation.core.plant import as_matrix
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
 
-from ft_formation.core.plant import as_matrix
 
 __all__ = ['FormationController', 'feasibility_residual', 'left_inverse', 'left_annihilator']
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 
 from ft_formation.core.agent import AgentCore
-from ft_formation.core.trace import TraceBuilder
+from ft_formation.core.run_trace import TraceBuilder
 import numpy as np
 
 
@@ -25,7 +25,7 @@ def switching_path(scenario):
 
 def simulate(scenario, duration: float | None = None, progress=None):
     """
-    Run a scenario offline and return its :class:`~ft_formation.core.trace.Trace`.
+    Run a scenario offline and return its :class:`~ft_formation.core.run_trace.Trace`.
 
     Parameters
     ----------

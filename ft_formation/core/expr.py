@@ -462,7 +462,7 @@ class CompiledExpr:
             try:
                 args = tuple(kwargs[name] for name in self.variables)
             except KeyError as exc:
-                raise ExprError(f"missing value for variable {exc.args[0]!r} of "
+                raise ExprError(f'missing value for variable {exc.args[0]!r} of '
                                 f"'{self.source}'") from None
             extra = set(kwargs) - set(self.variables)
             if extra:

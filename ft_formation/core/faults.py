@@ -23,13 +23,13 @@ from __future__ import annotations
 import math
 import re
 import shlex
-import warnings
 from typing import Mapping, Sequence
-
-import numpy as np
+import warnings
 
 from ft_formation.core.channel import counter_uniforms
 from ft_formation.core.expr import TimeFunction
+import numpy as np
+
 
 __all__ = [
     'ActuatorFaults', 'Bias', 'ChannelFault', 'FailureDistribution', 'FaultSpecError',
@@ -672,7 +672,7 @@ def parse_command(text: str) -> dict:
     for token in tokens:
         key, sep, raw = token.partition('=')
         if not sep:
-            raise FaultSpecError(token, f"malformed token {token!r}: expected key=value")
+            raise FaultSpecError(token, f'malformed token {token!r}: expected key=value')
         if not _KEY_RE.match(key):
             raise FaultSpecError(token, f'malformed token {token!r}: bad key {key!r}')
         if raw == '':

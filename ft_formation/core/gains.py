@@ -50,12 +50,12 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
+from ft_formation.core.errors import GainError
+from ft_formation.core.plant import as_matrix
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
 
-from ft_formation.core.errors import GainError
-from ft_formation.core.plant import as_matrix
 
 __all__ = ['design_default_gains', 'check_gains', 'closed_loop_matrix', 'lqr_gain']
 

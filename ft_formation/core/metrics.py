@@ -1,5 +1,5 @@
 """
-Measures of one run, computed from a :class:`~ft_formation.core.trace.Trace` only.
+Measures of one run, computed from a :class:`~ft_formation.core.run_trace.Trace` only.
 
 A ROS run (rebuilt from its bag) and an offline run are measured by this same code. The
 formation error of agent ``i`` is ``e_i(t) = x_i(t) - h_i(t) - r(t)`` (seed 000, Def. 1);

@@ -26,12 +26,12 @@ import inspect
 from typing import Any, Callable, Protocol, runtime_checkable
 
 from filterpy.kalman import KalmanFilter
+from ft_formation.core.errors import GainError
+from ft_formation.core.plant import as_matrix, zoh_discretise
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
 
-from ft_formation.core.errors import GainError
-from ft_formation.core.plant import as_matrix, zoh_discretise
 
 __all__ = [
     'Observer', 'ExtendedStateObserver', 'PassThroughObserver', 'make_observer',

@@ -22,9 +22,6 @@ import numbers
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import numpy as np
-import yaml
-
 from ft_formation.core import switching
 from ft_formation.core.channel import (BernoulliLoss, ConstantDelay, FunctionDelay,
                                        GilbertElliottLoss, Link, NoDelay, NoLoss,
@@ -36,6 +33,8 @@ from ft_formation.core.faults import fault_from_spec
 from ft_formation.core.gains import check_gains, design_default_gains
 from ft_formation.core.graph import Graph
 from ft_formation.core.observer import make_observer
+import numpy as np
+import yaml
 
 __all__ = ['AgentModel', 'ControllerConfig', 'LinkConfig', 'ObserverConfig', 'Scenario',
            'load_scenario', 'scenario_from_dict']
@@ -697,7 +696,7 @@ def _read_switching(data: Any, key: str, s: int) -> tuple[Any, int]:
                 raise ConfigError(skey, 'times must be strictly increasing')
             if 'initial_mode' in sec and modes[0] != initial:
                 raise ConfigError(ikey, f'initial_mode {initial + 1} differs from the '
-                                  f'schedule\'s first mode {modes[0] + 1}')
+                                  f"schedule's first mode {modes[0] + 1}")
             initial = modes[0]
             vkey = skey
             law_obj = switching.FixedSchedule(times, modes, n_modes=s)

@@ -1,6 +1,6 @@
 """
 Plots, summaries and bag reading of a run (ROS-free: rosbags, never rclpy).
 
-``plot`` and ``summary`` work from a :class:`~ft_formation.core.trace.Trace`; ``bag``
+``plot`` and ``summary`` work from a :class:`~ft_formation.core.run_trace.Trace`; ``bag``
 rebuilds that Trace from a recorder's rosbag2 MCAP bag.
 """

@@ -1,5 +1,5 @@
 """
-Rebuild a run's :class:`~ft_formation.core.trace.Trace` from a recorder's MCAP bag.
+Rebuild a run's :class:`~ft_formation.core.run_trace.Trace` from a recorder's MCAP bag.
 
 Reads with rosbags (``AnyReader``, Jazzy typestore as the fallback for bags without
 embedded definitions), never rclpy, so a bag is analysed on any machine. Every message is
@@ -15,7 +15,7 @@ from pathlib import Path
 import re
 
 from ft_formation import schemas
-from ft_formation.core.trace import TraceBuilder
+from ft_formation.core.run_trace import TraceBuilder
 import numpy as np
 
 _AGENT = re.compile(r'^agent_(\d+)$')
@@ -112,7 +112,7 @@ def _topology_entry(text: str) -> dict | None:
 def trace_from_bag(bag_dir, name: str, agent_ids, n: int, q: int, dt: float,
                    n_ticks: int):
     """
-    Rebuild the :class:`~ft_formation.core.trace.Trace` of a ROS run from its bag.
+    Rebuild the :class:`~ft_formation.core.run_trace.Trace` of a ROS run from its bag.
 
     Parameters
     ----------

@@ -1,5 +1,5 @@
 """
-One overview figure of a run, drawn from a :class:`~ft_formation.core.trace.Trace`.
+One overview figure of a run, drawn from a :class:`~ft_formation.core.run_trace.Trace`.
 
 matplotlib is imported inside :func:`plot_run` and drives an Agg canvas directly (no
 pyplot, no global backend switch), so importing this module costs nothing and plotting

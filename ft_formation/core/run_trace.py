@@ -111,7 +111,7 @@ class TraceBuilder:
         self._arrays.update({g: np.full(shape_q, np.nan) for g in INPUT_GROUPS})
         self._r = np.full((self.n_ticks, n), np.nan)
         self._mode = np.zeros((len(self.agent_ids), self.n_ticks), dtype=int)
-        self._used = [dict() for _ in self.agent_ids]
+        self._used = [{} for _ in self.agent_ids]
         self._index_cache: dict[tuple, dict] = {}
 
     def _index(self, names: tuple) -> dict:
