@@ -1,0 +1,100 @@
+"""Prove that what the running nodes do on DDS is what ``msg_schemas/`` says."""
+
+import json
+from pathlib import Path
+import subprocess
+import time
+
+from ft_formation import schemas
+from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_executable
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
+
+
+def test_every_schema_file_is_known_and_complete():
+    """Each file in msg_schemas/ is loaded by the code and has the required sections."""
+    files = {p.stem for p in (REPO / 'msg_schemas').glob('*.yaml')}
+    assert files == set(schemas.SCHEMA_NAMES)
+    for name in schemas.SCHEMA_NAMES:
+        data = yaml.safe_load((REPO / 'msg_schemas' / f'{name}.yaml').read_text())
+        assert {'topic', 'type', 'qos', 'fields', 'publishers'} <= set(data), name
+        assert data['qos']['why'], name
+
+
+def test_telemetry_labels_match_schema_groups():
+    """The agent core's telemetry vector is labelled exactly as the schema lists it."""
+    from ft_formation.core.agent import AgentCore
+    from ft_formation.core.scenario import load_scenario
+    agent = AgentCore(load_scenario(EXAMPLE1), 1)
+    result = agent.step()
+    groups = [label.split('.')[0] for label in result.telemetry_names]
+    expected = [g for g in schemas.load_schema('agent_telemetry')['labels'] if g != 'used_stamp']
+    assert list(dict.fromkeys(groups)) == expected
+    assert len(result.telemetry_names) == len(result.telemetry_values)
+
+
+@pytest.mark.ros
+def test_publishers_use_the_schema_topic_type_and_qos(tmp_path):
+    """Start the nodes and compare every publisher's type and QoS with its schema."""
+    env = isolated_ros_env()
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('schema_probe', context=context)
+    try:
+        with ProcessGroup() as group:
+            common = ['--ros-args', '-p', f'scenario:={EXAMPLE1}']
+            for exe, extra in (('topology_manager', []), ('fault_injector', []),
+                               ('reference', []), ('agent', ['-p', 'agent_id:=1'])):
+                group.start(resolve_executable(exe) + common + extra, env=env,
+                            log_path=tmp_path / f'{exe}.log')
+            checks = {'agent_output': 1, 'agent_telemetry': 1, 'topology': None,
+                      'fault_state': 1, 'fault_response': None, 'reference': None,
+                      'diagnostics': None}
+            deadline = time.monotonic() + 30
+            seen = {}
+            while time.monotonic() < deadline and len(seen) < len(checks):
+                for name, agent in checks.items():
+                    topic = schemas.topic(name, agent)
+                    infos = node.get_publishers_info_by_topic(topic)
+                    if infos:
+                        seen[name] = infos
+                time.sleep(0.2)
+            assert set(seen) == set(checks), sorted(set(checks) - set(seen))
+            for name, infos in seen.items():
+                spec = schemas.load_schema(name)
+                for info in infos:
+                    assert info.topic_type == spec['type'], (name, info.topic_type)
+                    qos = info.qos_profile
+                    want_rel = {'reliable': ReliabilityPolicy.RELIABLE,
+                                'best_effort': ReliabilityPolicy.BEST_EFFORT}
+                    want_dur = {'volatile': DurabilityPolicy.VOLATILE,
+                                'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+                    assert qos.reliability == want_rel[spec['qos']['reliability']], name
+                    assert qos.durability == want_dur[spec['qos']['durability']], name
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_cli_simulate_and_bad_scenario(tmp_path):
+    """``ft-formation simulate`` writes summary and plot; a bad file exits 2, one line."""
+    out = tmp_path / 'sim'
+    proc = subprocess.run(resolve_executable('ft-formation') + [
+        'simulate', str(EXAMPLE1), '--duration', '3', '--out', str(out)],
+        capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['headline']['settling_time'] is not None
+    assert (out / 'formation.png').stat().st_size > 10_000
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(EXAMPLE1.read_text().replace('rate: 100.0', 'rate: .nan'))
+    proc = subprocess.run(resolve_executable('ft-formation') + ['check', str(bad)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and str(bad) in lines[0] and 'rate' in lines[0], lines
