@@ -234,3 +234,19 @@ def test_in_neighbours_validation():
         g.in_neighbours(2)
     with pytest.raises(TypeError):
         g.in_neighbours(1.5)
+
+
+def test_pinned_laplacian_and_leader_reach():
+    """Pinning one root makes L + G nonsingular; pinning a non-root leaves some unreached."""
+    from ft_formation.core.graph import leader_reaches_all, pinned_laplacian
+    chain = Graph.from_edges(3, [(1, 0, 1.0), (2, 1, 1.0)])   # 0 -> 1 -> 2
+    assert leader_reaches_all(chain, [1.0, 0.0, 0.0])
+    assert not leader_reaches_all(chain, [0.0, 0.0, 1.0])
+    eig = np.linalg.eigvals(pinned_laplacian(chain, [1.0, 0.0, 0.0]))
+    assert np.all(eig.real > 0)
+    eig = np.linalg.eigvals(pinned_laplacian(chain, [0.0, 0.0, 1.0]))
+    assert np.min(np.abs(eig)) < 1e-12
+    with pytest.raises(ValueError, match='pinning'):
+        pinned_laplacian(chain, [1.0, -1.0, 0.0])
+    with pytest.raises(ValueError, match='3 entries'):
+        pinned_laplacian(chain, [1.0])

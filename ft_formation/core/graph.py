@@ -305,3 +305,44 @@ class Graph:
         """Return a short description with the name, size and edge count."""
         edges = int(np.count_nonzero(self._a))
         return f'Graph(name={self.name!r}, n={self.n}, edges={edges})'
+
+
+def pinned_laplacian(graph: Graph, pinning: ArrayLike) -> np.ndarray:
+    """
+    Return ``L + diag(g)``: the Laplacian with leader pinning gains.
+
+    Parameters
+    ----------
+    graph : Graph
+        The followers' communication graph.
+    pinning : array_like, shape (N,)
+        ``g_i > 0`` iff follower i receives the leader's information (leader-follower
+        form used by seed 001; seed 000 has no pinned leader, r(t) being known to all).
+
+    Returns
+    -------
+    ndarray, shape (N, N)
+
+    """
+    g = np.asarray(pinning, dtype=float)
+    if g.shape != (graph.n,):
+        raise ValueError(f'pinning must have {graph.n} entries, got shape {g.shape}')
+    if not np.all(np.isfinite(g)) or np.any(g < 0.0):
+        raise ValueError('pinning gains must be finite and non-negative')
+    return graph.laplacian() + np.diag(g)
+
+
+def leader_reaches_all(graph: Graph, pinning: ArrayLike) -> bool:
+    """
+    Return True if the leader's information reaches every follower.
+
+    True iff the graph augmented with a leader node (edges leader -> i where g_i > 0)
+    has a directed spanning tree rooted at the leader; then ``L + diag(g)`` is
+    nonsingular with all eigenvalues in the open right half-plane.
+    """
+    pinned_laplacian(graph, pinning)  # validates
+    n = graph.n
+    augmented = np.zeros((n + 1, n + 1))
+    augmented[:n, :n] = graph.adjacency
+    augmented[:n, n] = np.asarray(pinning, dtype=float)
+    return n in Graph(augmented).roots()
