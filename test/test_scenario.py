@@ -449,3 +449,17 @@ def test_max_age_below_delay(tmp_path):
     data = _data()
     data['links']['max_age'] = 0.3
     _fails(_write(tmp_path, data), 'links.max_age', 'must exceed the largest delay 0.4 s')
+
+
+def test_gains_file_round_trip(tmp_path):
+    """A gains file written by write_gains reads back the same matrices."""
+    from ft_formation.core.gains_file import read_gains, write_gains
+    k1 = [np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]])]
+    k2 = [np.array([[0.1, 0.2]]), np.array([[0.3, 0.4]])]
+    write_gains(tmp_path / 'g.yaml', k1, k2, 'demo', 'test', {'gamma': 1.5})
+    r1, r2, meta = read_gains(tmp_path / 'g.yaml')
+    assert all(np.array_equal(a, b) for a, b in zip(r1 + r2, k1 + k2))
+    assert meta['design']['gamma'] == 1.5
+    (tmp_path / 'bad.yaml').write_text('kind: something_else\n')
+    with pytest.raises(ValueError, match='not a gains file'):
+        read_gains(tmp_path / 'bad.yaml')
