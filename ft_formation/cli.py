@@ -22,18 +22,9 @@ def _load(path: str):
 
 
 def _tau(scenario):
-    """Return the artificial delay law tau(stamp) of the scenario's links, if deterministic."""
-    delay = scenario.link.delay
-    kind = delay.get('type', 'none')
-    if kind == 'none':
-        return lambda s: 0.0
-    if kind == 'constant':
-        value = float(delay['value'])
-        return lambda s: value
-    if kind == 'function':
-        from ft_formation.core.expr import TimeFunction
-        return TimeFunction(delay['expr'])
-    return None  # random delays: only 'delay >= 0' can be checked
+    """Return the smallest artificial delay of a sample stamped s (u = 0 for random ones)."""
+    model = scenario.link.delay_model()
+    return lambda stamp: model.delay(stamp, 0.0)
 
 
 def cmd_simulate(args) -> int:

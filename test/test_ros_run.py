@@ -108,8 +108,10 @@ def test_topology_switched(ros_trace, offline_trace):
 
 
 def test_every_delivered_sample_was_delayed_at_least_tau(ros_trace, scenario):
-    from ft_formation.core.expr import TimeFunction
-    tau = TimeFunction(scenario.link.delay['expr'])
+    model = scenario.link.delay_model()
+
+    def tau(stamp):
+        return model.delay(stamp, 0.0)
     checked = 0
     for a, per_agent in enumerate(ros_trace.used_stamp):
         for j, stamps in per_agent.items():

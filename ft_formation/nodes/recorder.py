@@ -27,28 +27,22 @@ itself, so a signal can never interrupt a half-written record.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import json
 import math
 from pathlib import Path
-import signal
 import sys
-from typing import Callable
 
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
 from ft_formation.report.bag import topic_counts, trace_from_bag
 from ft_formation.report.summary import format_headline, write_summary
-from ft_formation.ros.common import Diagnostics, load_scenario_param
+from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, str_param
 from ft_formation.ros.qos import message_class, qos_for
-import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
-import yaml
 
 #: rosbag2 metadata version written: 9 is what Jazzy's rosbag2 (0.26) writes and reads
 #: (QoS profiles stored by policy name, rosbag2 PR #1476); rosbags writes 8 or 9.
@@ -62,94 +56,6 @@ SPIN_SLICE = 0.1
 DIAGNOSTICS_PERIOD = 1.0
 #: QoS depth of subscriptions to extra topics (reliable, volatile).
 EXTRA_DEPTH = 50
-
-
-@dataclass
-class ScenarioInfo:
-    """
-    What the recorder needs of a scenario.
-
-    Attributes
-    ----------
-    name : str
-        Scenario name.
-    n_agents, n, q : int
-        Number of agents, state and input dimensions.
-    dt, duration : float
-        Control period and run duration (s).
-    tau : callable or None
-        ``tau(stamp)`` of the link delay for the summary's delay check (None if unknown).
-
-    """
-
-    name: str
-    n_agents: int
-    n: int
-    q: int
-    dt: float
-    duration: float
-    tau: Callable[[float], float] | None = None
-
-
-def _tau_of(link) -> Callable[[float], float] | None:
-    """Return ``tau(stamp)``, the minimum artificial delay of a scenario's link model."""
-    try:
-        delay = dict(link.delay)
-        kind = delay.get('type')
-        if kind in ('none', 'uniform'):
-            return lambda stamp: 0.0
-        if kind == 'constant':
-            value = float(delay['value'])
-            return lambda stamp: value
-        if kind == 'function':
-            # The link model clips the function into [0, max] (core.channel.FunctionDelay).
-            from ft_formation.core.expr import TimeFunction
-            fn = TimeFunction(delay['expr'])
-            high = float(delay.get('max') or math.inf)
-            return lambda stamp: min(max(fn(stamp), 0.0), high)
-    except Exception:  # noqa: BLE001 - the delay check is optional
-        return None
-    return None
-
-
-def _shape(value, key: str, file: str) -> tuple[int, int]:
-    """Return the (rows, cols) of a YAML matrix (fallback scenario reader)."""
-    if not isinstance(value, list) or not value or not all(
-            isinstance(row, list) and row for row in value):
-        raise ConfigError(key, 'expected a non-empty list of rows', file)
-    return len(value), len(value[0])
-
-
-def _read_numbers(path: str) -> ScenarioInfo:
-    """
-    Read name, agent count, n, q, rate and duration with ``yaml.safe_load``.
-
-    The fallback when ``ft_formation.core.scenario`` is not available.
-    """
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except OSError as exc:
-        raise ConfigError('<file>', exc.strerror or str(exc), path) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError('<yaml>', str(exc).replace('\n', ' '), path) from None
-    if not isinstance(data, dict):
-        raise ConfigError('<top>', 'expected a mapping', path)
-    try:
-        agents = data['agents']
-        count = int(agents['count'])
-        n, _ = _shape(agents['model']['A'], 'agents.model.A', path)
-        _, q = _shape(agents['model']['B'], 'agents.model.B', path)
-        rate = float(data['rate'])
-        duration = float(data['duration'])
-    except ConfigError:
-        raise
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ConfigError('agents/rate/duration', f'missing or invalid: {exc}', path) from None
-    if count < 1 or not rate > 0 or not duration > 0 or not math.isfinite(duration):
-        raise ConfigError('agents.count/rate/duration', 'must be positive', path)
-    name = str(data.get('name') or Path(path).stem)
-    return ScenarioInfo(name, count, n, q, 1.0 / rate, duration)
 
 
 def schema_topics(n_agents: int) -> list[tuple[str, str]]:
@@ -195,38 +101,19 @@ def _message_class(msgtype: str):
     return getattr(module, name)
 
 
-def _scenario_from_params(node: Node) -> ScenarioInfo:
-    """Declare ``scenario`` (and ``duration``) and read the scenario they name."""
-    try:
-        import ft_formation.core.scenario  # noqa: F401 - probe only
-    except ImportError:
-        path = node.declare_parameter('scenario', '').value
-        if not path:
-            raise ConfigError('scenario', 'parameter not set (use -p scenario:=FILE)',
-                              file='--ros-args') from None
-        info = _read_numbers(path)
-        duration = float(node.declare_parameter('duration', 0.0).value)
-        if duration > 0.0:
-            info.duration = duration
-        return info
-    scenario = load_scenario_param(node)
-    return ScenarioInfo(scenario.name, int(scenario.n_agents), int(scenario.model.n),
-                        int(scenario.model.q), float(scenario.dt),
-                        float(scenario.duration), _tau_of(scenario.link))
-
-
 class RecorderNode(Node):
     """
     Record the formation topics raw into an MCAP bag; summarise the run at the end.
 
-    Call :meth:`setup` after construction (it reads the parameters and opens the bag),
-    spin, poll :meth:`should_stop`, then call :meth:`finish` from the main thread.
+    Driven by :func:`ft_formation.ros.common.run_node`: it spins until :attr:`finished`
+    (the run's duration is over) or a signal, then calls :meth:`close` in the main thread,
+    which closes the bag and writes the summary.
     """
 
     def __init__(self):
-        """Create the node; nothing is read or opened before :meth:`setup`."""
+        """Read the parameters, open the bag and subscribe (ConfigError on bad input)."""
         super().__init__('recorder')
-        self.info: ScenarioInfo | None = None
+        self.scenario = None
         self.out_dir: Path | None = None
         self.bag_path: Path | None = None
         self.counts: dict[str, int] = {}
@@ -238,6 +125,9 @@ class RecorderNode(Node):
         self._pending_extra: list[str] = []
         self._closed = False
         self.diagnostics: Diagnostics | None = None
+        self.stop_reason: str | None = None
+        self.exit_code = 0
+        self.setup()
 
     # ------------------------------------------------------------------ start-up
     def setup(self) -> None:
@@ -253,10 +143,12 @@ class RecorderNode(Node):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
 
+        self.scenario = load_scenario_param(self)
+        delay_model = self.scenario.link.delay_model()
+        # The smallest artificial delay of a sample stamped s (u = 0 for random delays).
+        self.tau = lambda stamp: delay_model.delay(stamp, 0.0)
+        out_dir = str_param(self, 'out_dir', '') or f'runs/{self.scenario.name}'
         try:
-            self.info = _scenario_from_params(self)
-            out_dir = (self.declare_parameter('out_dir', '').value
-                       or f'runs/{self.info.name}')
             # Declared by type: a default of [] would make rclpy infer a byte array.
             extra = self.declare_parameter('extra_topics', Parameter.Type.STRING_ARRAY).value
         except ParameterException as exc:
@@ -279,7 +171,7 @@ class RecorderNode(Node):
         self._writer = writer
         self.diagnostics = Diagnostics(self, 'recorder', extra=self._diagnostic_values)
         topology_topic = schemas.topic('topology')
-        for topic, name in schema_topics(self.info.n_agents):
+        for topic, name in schema_topics(self.scenario.n_agents):
             spec = schemas.load_schema(name)['qos']
             self._add_topic(topic, schemas.msg_type(name), qos_for(name), _bag_qos(spec),
                             parse=(topic == topology_topic))
@@ -288,7 +180,7 @@ class RecorderNode(Node):
         if self._pending_extra:
             self.create_timer(DIAGNOSTICS_PERIOD, self._resolve_extra)
         self.get_logger().info(
-            f'recording {len(self._connections)} topics of scenario {self.info.name!r} '
+            f'recording {len(self._connections)} topics of scenario {self.scenario.name!r} '
             f'into {self.bag_path} (rosbag2 v{BAG_VERSION}, mcap)')
 
     def _add_topic(self, topic: str, msgtype: str, qos, bag_qos, parse: bool = False) -> None:
@@ -387,12 +279,17 @@ class RecorderNode(Node):
             return None
         return self.get_clock().now().nanoseconds * 1e-9 - self.start_time
 
-    def should_stop(self) -> str | None:
-        """Return why the recording should end now, or None to go on."""
+    @property
+    def finished(self) -> bool:
+        """Return True once scenario time is past the run's duration (plus a margin)."""
         t = self.scenario_time()
-        if t is not None and self.info is not None and t > self.info.duration + STOP_MARGIN:
-            return 'duration'
-        return None
+        return t is not None and t > self.scenario.duration + STOP_MARGIN
+
+    def close(self) -> None:
+        """Close the bag and write the summary (called once by run_node)."""
+        if not self._closed:
+            self.exit_code = self.finish(self.stop_reason or
+                                         ('duration' if self.finished else 'shutdown'))
 
     # ------------------------------------------------------------------ the end
     def close_bag(self) -> bool:
@@ -423,19 +320,19 @@ class RecorderNode(Node):
             print(f'recorder: the bag {self.bag_path} could not be closed', file=sys.stderr,
                   flush=True)
             return 1
-        info = self.info
+        sc = self.scenario
         counts = dict(self.counts)
         try:
             counts = topic_counts(self.bag_path)
-            trace = trace_from_bag(self.bag_path, info.name, range(1, info.n_agents + 1),
-                                   info.n, info.q, info.dt,
-                                   int(round(info.duration / info.dt)) + 1)
+            trace = trace_from_bag(self.bag_path, sc.name, range(1, sc.n_agents + 1),
+                                   sc.model.n, sc.model.q, sc.dt,
+                                   int(round(sc.duration / sc.dt)) + 1)
             extra = {'topic_counts': counts, 'bag': str(self.bag_path),
                      'recorder': {'stopped_by': reason, 'write_errors': self.write_errors,
                                   'topology_not_understood': self.bad_topology,
                                   'start_time': self.start_time,
                                   'bag_version': BAG_VERSION}}
-            summary = write_summary(trace, self.out_dir, tau=info.tau, extra=extra)
+            summary = write_summary(trace, self.out_dir, tau=self.tau, extra=extra)
             print(format_headline(summary), flush=True)
         except Exception as exc:  # noqa: BLE001 - the bag is safe; say what failed
             print(f'recorder: summary not written: {type(exc).__name__}: {exc}',
@@ -447,44 +344,8 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
-    """
-    Run the recorder until the run ends or a signal arrives; return the exit code.
-
-    rclpy's own signal handlers are not installed: SIGINT and SIGTERM only set a flag
-    here, and the main thread, spinning in slices of ``SPIN_SLICE`` s, then closes the
-    bag and writes the summary itself.
-    """
-    stop = {'signal': None}
-
-    def on_signal(signum, _frame):
-        stop['signal'] = signal.Signals(signum).name
-
-    # Kept installed until the process exits: a late signal must not interrupt the end.
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_signal)
-    node = None
-    try:
-        rclpy.init(args=sys.argv if args is None else args,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        node = RecorderNode()
-        try:
-            node.setup()
-        except ConfigError as exc:
-            print(f'error: {exc}', file=sys.stderr, flush=True)
-            return 2
-        reason = None
-        while reason is None:
-            if stop['signal'] is not None:
-                reason = stop['signal']
-                break
-            rclpy.spin_once(node, timeout_sec=SPIN_SLICE)
-            reason = node.should_stop()
-        return node.finish(stop['signal'] or reason)
-    finally:
-        if node is not None:
-            node.close_quietly()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Entry point of ``ros2 run ft_formation recorder``."""
+    return run_node(RecorderNode, args)
 
 
 if __name__ == '__main__':

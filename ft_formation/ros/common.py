@@ -14,6 +14,7 @@ from ft_formation.core.errors import ConfigError
 from ft_formation.ros.qos import message_class, qos_for
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -180,7 +181,9 @@ def run_node(factory, args=None) -> int:
         stop.append(signum)
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # Kept installed until the process exits: a late signal must not interrupt the end.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, request_stop)
     node = None
     try:
         node = factory()
@@ -190,8 +193,13 @@ def run_node(factory, args=None) -> int:
             executor.spin_once(timeout_sec=0.05)
             if getattr(node, 'finished', False):
                 break
+        if stop:
+            node.stop_reason = signal.Signals(stop[0]).name
     except ConfigError as err:
         print(f'error: {err}', file=sys.stderr)
+        return 2
+    except ParameterException as err:
+        print(f'error: --ros-args: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -203,6 +211,4 @@ def run_node(factory, args=None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     return int(getattr(node, 'exit_code', 0) or 0)
