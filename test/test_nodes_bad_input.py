@@ -94,8 +94,11 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
     node.create_subscription(JointState, '/agent_1/telemetry',
                              lambda m: telemetry.append(m), qos_for('agent_telemetry'))
     bad = node.create_publisher(JointState, '/agent_4/output', qos_for('agent_output'))
+    scenario = tmp_path / 'example1_max_age.yaml'   # Example 1 with expiring samples
+    scenario.write_text(EXAMPLE1.read_text().replace(
+        "  loss: {type: none}", "  loss: {type: none}\n  max_age: 1.0", 1))
     with ProcessGroup() as group:
-        agent = _start(group, 'agent', ['-p', f'scenario:={EXAMPLE1}', '-p', 'agent_id:=1'],
+        agent = _start(group, 'agent', ['-p', f'scenario:={scenario}', '-p', 'agent_id:=1'],
                        env, tmp_path)
         assert _spin_until(executor, lambda: bad.get_subscription_count() > 0, 20)
         assert _spin_until(executor, lambda: len(telemetry) > 5, 20)
@@ -111,11 +114,11 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
             return msg
         for msg in (sample(frame='agent_7'), sample(frame='intruder'),
                     sample(values=(0.0, 1.0)), sample(values=(0.0, math.nan, 0.0, 0.0)),
-                    sample(stamp=time.time() + 30.0),
+                    sample(stamp=time.time() + 30.0), sample(stamp=time.time() - 5.0),
                     sample(names=['a', 'b', 'c', 'd']), sample(values=(math.inf,) * 4)):
             bad.publish(msg)
         wanted = {'dropped.unknown_sender': 2, 'dropped.wrong_length': 1,
-                  'dropped.non_finite': 2, 'dropped.malformed': 2}
+                  'dropped.non_finite': 2, 'dropped.malformed': 2, 'dropped.stale': 1}
 
         def all_counted():
             return all(int(counters.get(k, 0)) >= v for k, v in wanted.items())
