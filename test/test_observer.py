@@ -119,8 +119,8 @@ def test_make_observer_registry():
     obs = make_observer('eso', A_DI, B_DI, np.eye(2), DT, fault_noise=5.0)
     assert obs.name == 'eso' and obs.fault_noise == 5.0
     assert make_observer('none', A_DI, B_DI, np.eye(2), DT).name == 'none'
-    with pytest.raises(ValueError, match="unknown observer kind 'uio'.*eso.*none"):
-        make_observer('uio', A_DI, B_DI, np.eye(2), DT)
+    with pytest.raises(ValueError, match="unknown observer kind 'no_such_kind'.*eso.*none"):
+        make_observer('no_such_kind', A_DI, B_DI, np.eye(2), DT)
     with pytest.raises(ValueError, match="'gain'"):
         make_observer('eso', A_DI, B_DI, np.eye(2), DT, gain=3.0)
 

@@ -509,3 +509,17 @@ def _positive(value: Any, name: str) -> float:
 
 register_observer('eso', ExtendedStateObserver)
 register_observer('none', PassThroughObserver)
+
+
+def _make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float, **params: Any) -> Observer:
+    """Build seed 004's UIO (``core/uio.py``), imported lazily: it needs cvxpy."""
+    from ft_formation.core.uio import make_uio
+    accepted = _accepted_params(make_uio) or set()
+    unknown = sorted(set(params) - accepted)
+    if unknown:
+        raise ValueError(f"unknown parameter {unknown[0]!r} for observer 'uio'; "
+                         f'accepted: {", ".join(sorted(accepted))}')
+    return make_uio(A, B, Cy, dt, **params)
+
+
+register_observer('uio', _make_uio)
