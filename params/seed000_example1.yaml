@@ -106,3 +106,13 @@ controller:
          [0, 0, 16.0204, 7.2694]]
     K2: [[0.3360, 0.0699, 0, 0],
          [0, 0, 0.3360, 0.0699]]
+
+# Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
+# Example 1 is designed with Theorem 1 (LMIs (26)-(27), one fixed mode, no faults, E = 0).
+design:
+  method: seed000_theorem1
+  gamma: 12.5                     # H-infinity level (Example 1)
+  c4: 0.84
+  delta: [0.8]                    # delta_1 = 0.8 (the only delta of Theorem 1)
+  tau_bar: 0.4                    # s, as tau(t) above
+  mu_bar: 0.2

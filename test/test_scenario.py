@@ -463,3 +463,203 @@ def test_gains_file_round_trip(tmp_path):
     (tmp_path / 'bad.yaml').write_text('kind: something_else\n')
     with pytest.raises(ValueError, match='not a gains file'):
         read_gains(tmp_path / 'bad.yaml')
+
+
+# ------------------------------------------------------------------ Delta A, design, gains file
+EXAMPLE2 = PARAMS / 'seed000_example2.yaml'
+EXAMPLE3 = PARAMS / 'seed000_example3.yaml'
+
+
+def test_example2_and_3_load():
+    """Check the Example 2 and 3 files load with the paper's numbers."""
+    sc2 = load_scenario(EXAMPLE2)
+    assert sc2.n_agents == 4 and len(sc2.graphs) == 3 and sc2.link.max_delay() == 0.0
+    assert sc2.graphs[1].laplacian().tolist() == [[0, 0, 0, 0], [-1, 1, 0, 0],
+                                                  [-1, -1, 2, 0], [0, 0, -1, 1]]
+    assert len(sc2.faults) == 8 and sc2.controller.gains_source == 'default_design'
+    assert sc2.uncertainty_report is None and sc2.model.delta_A is None
+    assert sc2.design == {'method': 'seed000_theorem3', 'gamma': 10.5, 'c4': 0.6,
+                          'delta': [0.25, 0.25, 0.25], 'tau_bar': 0.01, 'mu_bar': 0.0,
+                          'vertices': 2}
+    sc3 = load_scenario(EXAMPLE3)
+    assert (sc3.n_agents, sc3.model.n, sc3.model.q) == (6, 6, 3)
+    assert sc3.link.max_delay() == 1.2 and sc3.link.delay['mu_bar'] == 0.6
+    assert sc3.controller.gains_source == 'scenario'
+    assert sc3.controller.K1[2][2].tolist() == [0, 0, 0, 0, 0.2605, 1.0671]
+    dA = sc3.model.delta_A(1.0)
+    assert dA[1, 5] == pytest.approx(np.sin(1.0)) and dA[2, 3] == pytest.approx(np.cos(1.0))
+    assert dA[4, 5] == pytest.approx(np.sin(1.0)) and np.count_nonzero(dA) == 3
+    assert np.allclose(sc3.model.E, 0.5 * np.eye(6)) and np.allclose(sc3.model.G_a, sc3.model.E)
+    assert sc3.design['gamma'] == 5.5 and sc3.design['E'] == sc3.design['G_a']
+    # the six offsets sum to zero: the formation centre is mean(x_i - h_i) = mean(x_i)
+    assert np.allclose(sum(h(3.7) for h in sc3.offsets), 0.0, atol=1e-12)
+
+
+def _with_delta(data, delta=None, unc=None):
+    model = data['agents']['model']
+    if delta is not None:
+        model['delta_A'] = delta
+    if unc is not None:
+        model['uncertainty'] = unc
+    return data
+
+
+def test_delta_a_loads_as_time_matrix(tmp_path):
+    """Check agents.model.delta_A becomes a picklable t -> (n, n) callable."""
+    import pickle
+    delta = [[0, 0, 0, 0], ['0.1*sin(t)', 0, 0, 0], [0, 0, 0, 0.2], [0, 0, 0, 0]]
+    sc = load_scenario(_write(tmp_path, _with_delta(_data(EXAMPLE1), delta)))
+    dA = sc.model.delta_A
+    assert dA(2.0)[1, 0] == pytest.approx(0.1 * np.sin(2.0)) and dA(2.0)[2, 3] == 0.2
+    assert dA.shape == (4, 4) and not dA.is_constant
+    again = pickle.loads(pickle.dumps(dA))
+    assert np.array_equal(again(0.7), dA(0.7))
+    rep = sc.uncertainty_report
+    assert rep['within_bound'] is False and rep['design_bound_norm'] == 0.0
+    assert rep['max_delta_A_norm'] == pytest.approx(0.2, abs=1e-6)
+    assert rep['first_violation_t'] == 0.0
+    # the nominal A is what the controller and the gain check use
+    assert np.array_equal(sc.model.A, load_scenario(EXAMPLE1).model.A)
+
+
+@pytest.mark.parametrize('delta, key, fragment', [
+    ([[0, 0], [0, 0]], 'agents.model.delta_A', 'expected a 4x4 matrix'),
+    ([[0, 0, 0, 0]] * 3 + [[0, 0, 0]], 'agents.model.delta_A[4]', 'row has 3 entries'),
+    ([[0, 0, 0, 0]] * 3 + [[0, 0, 'x', 0]], 'agents.model.delta_A[4][3]', "unknown name 'x'"),
+    ([[0, 0, 0, 0]] * 3 + [[0, True, 0, 0]], 'agents.model.delta_A[4][2]', 'a boolean'),
+    ([[0, 0, 0, 0]] * 3 + [[0, 0, 0, 'log(t - 1)']], 'agents.model.delta_A',
+     'cannot evaluate'),
+    ([[0, 0, 0, 0]] * 3 + [[0, 0, 0, '1/(t - 1)']], 'agents.model.delta_A', 'division'),
+])
+def test_bad_delta_a(tmp_path, delta, key, fragment):
+    """Check malformed delta_A entries name the entry."""
+    _fails(_write(tmp_path, _with_delta(_data(EXAMPLE1), delta)), key, fragment)
+
+
+def test_uncertainty_report_invertible_and_within(tmp_path):
+    """Check a Delta A inside E F G_a is reported within the bound (||E^-1 dA G^-1||)."""
+    delta = [[0, 0, 0, 0], [0, 0, 0, '0.2*cos(t)'], [0, 0, 0, 0], [0, 0, 0, 0]]
+    unc = {'E': (0.5 * np.eye(4)).tolist(), 'G_a': (0.5 * np.eye(4)).tolist()}
+    sc = load_scenario(_write(tmp_path, _with_delta(_data(EXAMPLE1), delta, unc)))
+    rep = sc.uncertainty_report
+    assert rep['within_bound'] is True and rep['violations'] == 0
+    assert rep['test'] == '||E^-1 Delta A(t) G_a^-1||_2 <= 1'
+    assert rep['max_F_norm'] == pytest.approx(0.8, rel=1e-6)
+    assert rep['max_F_norm_t'] == pytest.approx(0.0)
+    assert rep['grid_points'] == 2001 and rep['grid_step'] == pytest.approx(0.01)
+    assert rep['design_bound_norm'] == pytest.approx(0.25)
+    # uncertainty alone: the simulated Delta A = 0 is trivially within
+    data = _with_delta(_data(EXAMPLE1), None, unc)
+    rep0 = scenario_from_dict(data, 'x').uncertainty_report
+    assert rep0['within_bound'] is True and rep0['max_F_norm'] == 0.0
+
+
+def test_uncertainty_report_singular_e_checks_the_range(tmp_path):
+    """Check a rank-deficient E: range condition plus ||E^+ dA G^+||_2 (pseudo-inverse)."""
+    E = np.zeros((4, 1))
+    E[1, 0] = 1.0                            # uncertainty only in the east acceleration row
+    G = np.array([[0.0, 0.0, 0.0, 2.0]])     # driven by the north velocity
+    unc = {'E': E.tolist(), 'G_a': G.tolist()}
+    inside = [[0, 0, 0, 0], [0, 0, 0, '1.5*sin(t)'], [0, 0, 0, 0], [0, 0, 0, 0]]
+    rep = scenario_from_dict(_with_delta(_data(EXAMPLE1), inside, unc), 'x') \
+        .uncertainty_report
+    assert rep['within_bound'] is True and 'E^+' in rep['test']
+    assert rep['max_F_norm'] == pytest.approx(0.75, rel=1e-4)
+    too_big = [[0, 0, 0, 0], [0, 0, 0, '2.5*sin(t)'], [0, 0, 0, 0], [0, 0, 0, 0]]
+    rep = scenario_from_dict(_with_delta(_data(EXAMPLE1), too_big, unc), 'x') \
+        .uncertainty_report
+    assert rep['within_bound'] is False and rep['max_F_norm'] == pytest.approx(1.25, rel=1e-4)
+    outside = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, '0.1'], [0, 0, 0, 0]]   # wrong row
+    rep = scenario_from_dict(_with_delta(_data(EXAMPLE1), outside, unc), 'x') \
+        .uncertainty_report
+    assert rep['within_bound'] is False and rep['max_range_residual'] == pytest.approx(0.1)
+    assert rep['violations'] == rep['grid_points']
+
+
+def test_example3_uncertainty_report_violates_the_bound():
+    """Check seed 000 Ex. 3: ||E^-1 dA G_a^-1|| = 4 max(|cos t|, sqrt 2 |sin t|) > 1."""
+    rep = load_scenario(EXAMPLE3).uncertainty_report
+    assert rep['within_bound'] is False
+    assert rep['max_F_norm'] == pytest.approx(4 * np.sqrt(2), rel=1e-4)
+    assert rep['violations'] == rep['grid_points'] == 1501
+    assert rep['max_delta_A_norm'] == pytest.approx(np.sqrt(2), rel=1e-4)
+
+
+@pytest.mark.parametrize('unc, key, fragment', [
+    ({'E': [[1.0]]}, 'agents.model.uncertainty.G_a', 'missing required key'),
+    ({'E': [[1.0]], 'G_a': [[1.0]]}, 'agents.model.uncertainty.E', 'expected a 4x? matrix'),
+    ({'E': np.eye(4).tolist(), 'G_a': [[1.0, 0.0]]}, 'agents.model.uncertainty.G_a[1]',
+     'row has 2 numbers'),
+    ({'E': np.eye(4).tolist(), 'G_a': np.eye(4).tolist(), 'F': 1}, 'agents.model.uncertainty.F',
+     'unknown key'),
+    ([1, 2], 'agents.model.uncertainty', 'expected a mapping'),
+])
+def test_bad_uncertainty(tmp_path, unc, key, fragment):
+    """Check malformed agents.model.uncertainty entries."""
+    _fails(_write(tmp_path, _with_delta(_data(EXAMPLE1), None, unc)), key, fragment)
+
+
+def test_design_passthrough(tmp_path):
+    """Check the top-level design mapping is exposed unchanged; {} when absent."""
+    assert load_scenario(DEFAULT).design == {}
+    data = _data(EXAMPLE1)
+    data['design'] = {'method': 'anything', 'nested': {'k': [1, 2]}, 'gamma': 3.0}
+    sc = load_scenario(_write(tmp_path, data))
+    assert sc.design == data['design']
+    sc.design['nested']['k'].append(3)          # a copy: the raw data is untouched
+    assert sc.raw['design']['nested']['k'] == [1, 2]
+    data['design'] = [1, 2]
+    _fails(_write(tmp_path, data), 'design', 'expected a mapping')
+
+
+def _example1_gains(tmp_path, K1=None, K2=None, modes=1, name='g.yaml'):
+    from ft_formation.core.gains_file import write_gains
+    sc = load_scenario(EXAMPLE1)
+    k1 = [np.array(sc.controller.K1[0]) if K1 is None else np.array(K1)] * modes
+    k2 = [np.array(sc.controller.K2[0]) if K2 is None else np.array(K2)] * modes
+    write_gains(tmp_path / 'gains' / name, k1, k2, 'seed000_example1', 'test',
+                {'gamma': 12.5})
+    data = _data(EXAMPLE1)
+    data['controller']['gains'] = {'file': f'gains/{name}'}
+    return data
+
+
+def test_gains_file_loads_relative_to_the_scenario(tmp_path, monkeypatch):
+    """Check controller.gains.file is read relative to the scenario's directory."""
+    data = _example1_gains(tmp_path)
+    path = _write(tmp_path, data, 'scn.yaml')
+    monkeypatch.chdir('/')
+    sc = load_scenario(path)
+    assert sc.controller.gains_source == 'file'
+    assert sc.controller.K1[0].tolist() == load_scenario(EXAMPLE1).controller.K1[0].tolist()
+    gf = sc.controller.gains_file
+    assert gf['file'] == str(tmp_path / 'gains' / 'g.yaml')
+    assert gf['method'] == 'test' and gf['design'] == {'gamma': 12.5}
+    assert sc.controller.check['worst'] < 0
+
+
+def test_gains_file_errors(tmp_path):
+    """Check gains-file problems are ConfigErrors at controller.gains.file."""
+    key = 'controller.gains.file'
+    data = _data(EXAMPLE1)
+    data['controller']['gains'] = {'file': 'missing.yaml'}
+    _fails(_write(tmp_path, data), key, 'cannot read gains file')
+    (tmp_path / 'junk.yaml').write_text('kind: other\n')
+    data['controller']['gains'] = {'file': 'junk.yaml'}
+    _fails(_write(tmp_path, data), key, 'not a gains file')
+    (tmp_path / 'broken.yaml').write_text('kind: [unclosed\n')
+    data['controller']['gains'] = {'file': 'broken.yaml'}
+    _fails(_write(tmp_path, data), key, 'gains file')
+    data['controller']['gains'] = {'file': 'junk.yaml', 'design': 'default'}
+    _fails(_write(tmp_path, data), 'controller.gains.design', 'unknown key')
+    data['controller']['gains'] = {'file': 3}
+    _fails(_write(tmp_path, data), key, 'expected a string')
+    # number of modes must match the graphs
+    _fails(_write(tmp_path, _example1_gains(tmp_path, modes=2)), key,
+           'has 2 modes, the scenario has 1 graph modes')
+    # wrong shape
+    _fails(_write(tmp_path, _example1_gains(tmp_path, K1=[[1.0, 2.0]])), key,
+           'modes[1].K1 must be 2x4')
+    # gains that do not stabilise fail check_gains, at the same key
+    bad = -np.array(load_scenario(EXAMPLE1).controller.K1[0])
+    _fails(_write(tmp_path, _example1_gains(tmp_path, K1=bad)), key, 'closed loop max Re')

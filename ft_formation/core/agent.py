@@ -64,7 +64,8 @@ class AgentCore:
         self.dt = scenario.dt
         self.n, self.q = model.n, model.q
         self.plant = LinearPlant(model.A, model.B, model.C, model.Cy,
-                                 x0=scenario.x0[self.index], dt=self.dt)
+                                 x0=scenario.x0[self.index], dt=self.dt,
+                                 delta_A=model.delta_A)
         obs = scenario.observer
         self.observer = make_observer(obs.kind, model.A, model.B, model.Cy, self.dt,
                                       **obs.params)

@@ -1,24 +1,30 @@
 """
 Linear agent model of seed 000, Eq. (2), with an exact zero-order-hold step.
 
-The continuous model is (seed 000, Eq. (2), without the norm-bounded uncertainty
-``Delta A``)::
+The continuous model is seed 000, Eq. (2)::
 
-    x' = A x + B u^F + C w,        y = Cy x
+    x' = (A + Delta A(t)) x + B u^F + C w,        y = Cy x
 
-``u^F`` is the input the actuators really apply (after faults) and ``w`` the external
-disturbance. Departure from the paper: the paper has no measurement equation (every
-agent knows its own state, Assumption A3); ``Cy`` is added so that observers can be
-plugged in. ``Cy = I_n`` reproduces the paper.
+``u^F`` is the input the actuators really apply (after faults), ``w`` the external
+disturbance and ``Delta A(t)`` the simulated model uncertainty (optional; the paper's
+design describes it as ``E F(t) G_a`` with ``F^T F <= I``, which the scenario loader
+checks, not this module). Departure from the paper: the paper has no measurement
+equation (every agent knows its own state, Assumption A3); ``Cy`` is added so that
+observers can be plugged in. ``Cy = I_n`` reproduces the paper.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
 
-__all__ = ['LinearPlant', 'as_matrix', 'zoh_discretise']
+__all__ = ['DELTA_A_SAMPLING', 'LinearPlant', 'as_matrix', 'expm_taylor', 'zoh_discretise']
+
+#: Where in the step ``[t_k, t_k + dt)`` a time-varying ``Delta A(t)`` is sampled.
+DELTA_A_SAMPLING = ('start', 'midpoint')
 
 
 def as_matrix(value: ArrayLike, name: str, rows: int | None = None,
@@ -107,13 +113,73 @@ def zoh_discretise(A: np.ndarray, inputs: list[np.ndarray], dt: float
     return phi, gammas
 
 
+def expm_taylor(M: np.ndarray) -> np.ndarray:
+    """
+    Matrix exponential by scaling and squaring of a Taylor polynomial (numpy only).
+
+    ``M`` is scaled by ``2**-s`` until its 1-norm ``theta`` is at most 0.5; the Taylor
+    polynomial is evaluated by Horner's rule to the smallest degree ``d`` with remainder
+    bound ``theta**(d+1) / (d+1)! * e**theta <= 2**-53`` (unit roundoff; ``d <= 16``,
+    ``d = 9`` for a ZOH block with ``theta = 0.04``), then squared ``s`` times. The result
+    agrees with ``scipy.linalg.expm`` to rounding (``test/test_plant.py``). Used for the
+    per-step discretisation of a time-varying plant: ``scipy.linalg.expm`` calls LAPACK
+    solvers that, with a multi-threaded OpenBLAS on a loaded machine, took 0.3-3 ms for a
+    15 x 15 matrix here, against some 10-100 us for this routine (plain matrix products).
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Square matrix.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``exp(M)``.
+
+    """
+    n = M.shape[0]
+    eye = np.eye(n)
+    norm = float(np.abs(M).sum(axis=0).max()) if n else 0.0
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    X = M / (2.0 ** squarings)
+    theta = norm / (2.0 ** squarings)
+    degree, term = 1, theta
+    bound = 2.0 ** -53 / np.exp(theta)
+    while degree < 16:
+        term *= theta / (degree + 1)           # theta**(d+1) / (d+1)!
+        if term <= bound:
+            break
+        degree += 1
+    out = eye
+    for k in range(degree, 0, -1):
+        out = eye + (X @ out) / k
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
 class LinearPlant:
     """
-    One agent ``x' = A x + B u^F + C w``, ``y = Cy x`` (seed 000, Eq. (2), ``Delta A = 0``).
+    One agent ``x' = (A + Delta A(t)) x + B u^F + C w``, ``y = Cy x`` (seed 000, Eq. (2)).
 
-    The step is the exact zero-order-hold solution with ``u^F`` and ``w`` constant over
-    the step, computed once from one ``scipy.linalg.expm`` of
-    ``[[A, B, C], [0, 0, 0]] dt``.
+    Without ``delta_A`` the step is the exact zero-order-hold solution with ``u^F`` and
+    ``w`` constant over the step, computed once from one ``scipy.linalg.expm`` of
+    ``[[A, B, C], [0, 0, 0]] dt`` (the fast path: one matrix-vector product per step).
+
+    With ``delta_A`` the step ``k`` (from ``t_k = k dt`` to ``t_k + dt``) uses the exact
+    zero-order hold of the frozen matrix ``A_k = A + Delta A(s_k)``, held over the step,
+    with ``s_k = t_k`` (``delta_A_sampling='start'``, the default) or
+    ``s_k = t_k + dt / 2`` (``'midpoint'``). This is an approximation of a time-varying
+    matrix, not an exact solution: the local error of one step is about
+    ``dt**2 / 2 * ||Delta A'|| ||x||`` for ``'start'`` (global error first order in
+    ``dt``) and ``O(dt**3)`` for ``'midpoint'`` (the exponential midpoint rule, global
+    error second order; ``test/test_plant.py`` checks both orders against
+    ``solve_ivp``). Cost: one matrix exponential (:func:`expm_taylor`) of the
+    ``(n + q + m)``-square block matrix ``[[A_k, B, C], [0, 0, 0]] dt`` per step, about
+    30-60 us for n = 6, q = 3, m = 6 here against about 1 us for the fast path (seed 000,
+    Example 3: 6 agents x 1500 steps, about 0.5 s more per run); the discrete matrices
+    are reused when ``Delta A`` returns the same value as at the previous step (e.g. a
+    constant ``Delta A``).
 
     Parameters
     ----------
@@ -130,21 +196,32 @@ class LinearPlant:
         Initial state, default zeros.
     dt : float
         Step in seconds, > 0. Default 0.02 (50 Hz).
+    delta_A : callable, optional
+        ``Delta A(t)``: time (s) -> ``(n, n)`` array, the simulated uncertainty of seed
+        000, Eq. (2). ``None`` (default) for ``Delta A = 0`` and the fast path. It is
+        evaluated at the plant's own clock :attr:`t` (steps since :meth:`reset` times
+        ``dt``) unless :meth:`step` is given ``t``.
+    delta_A_sampling : str
+        ``'start'`` (default) or ``'midpoint'``, see above.
 
     Attributes
     ----------
     x : numpy.ndarray
         Current state ``(n,)``.
     t : float
-        Time advanced by :meth:`step` since construction or :meth:`reset`.
+        Time advanced by :meth:`step` since construction or :meth:`reset`: ``k dt``
+        after ``k`` steps.
     Phi, Gamma_u, Gamma_w : numpy.ndarray
-        Discrete matrices: ``x+ = Phi x + Gamma_u u + Gamma_w w``.
+        Discrete matrices: ``x+ = Phi x + Gamma_u u + Gamma_w w``. With ``delta_A``
+        those of the last step taken (the nominal ones before the first step).
 
     """
 
     def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike | None = None,
                  Cy: ArrayLike | None = None, x0: ArrayLike | None = None,
-                 dt: float = 0.02):
+                 dt: float = 0.02,
+                 delta_A: Callable[[float], ArrayLike] | None = None,
+                 delta_A_sampling: str = 'start'):
         """Validate the arguments and set up; parameters are on the class."""
         self.A = as_matrix(A, 'A')
         n = self.A.shape[0]
@@ -164,11 +241,28 @@ class LinearPlant:
         self.q = self.B.shape[1]
         self.m = self.C.shape[1]
         self.p = self.Cy.shape[0]
+        if delta_A is not None and not callable(delta_A):
+            raise ValueError(f'delta_A must be a callable t -> (n, n) array or None, got '
+                             f'{type(delta_A).__name__}')
+        if delta_A_sampling not in DELTA_A_SAMPLING:
+            raise ValueError(f'delta_A_sampling must be one of {", ".join(DELTA_A_SAMPLING)}, '
+                             f'got {delta_A_sampling!r}')
+        self.delta_A = delta_A
+        self.delta_A_sampling = delta_A_sampling
         self.Phi, (self.Gamma_u, self.Gamma_w) = zoh_discretise(
             self.A, [self.B, self.C], dt)
+        self._nominal = (self.Phi, self.Gamma_u, self.Gamma_w)
+        # Block [[A + Delta A, B, C], [0, 0, 0]] dt of the per-step ZOH; only the top-left
+        # n x n part changes from step to step.
+        self._block = np.zeros((n + self.q + self.m, n + self.q + self.m))
+        self._block[:n, :n] = self.A * dt
+        self._block[:n, n:n + self.q] = self.B * dt
+        self._block[:n, n + self.q:] = self.C * dt
+        self._last_delta: np.ndarray | None = None
         self._w0 = np.zeros(self.m)
         self.x = np.zeros(n)
         self.t = 0.0
+        self._steps = 0
         self.reset(np.zeros(n) if x0 is None else x0)
 
     def reset(self, x0: ArrayLike) -> None:
@@ -188,8 +282,10 @@ class LinearPlant:
         """
         self.x = self._vector(x0, self.n, 'x0')
         self.t = 0.0
+        self._steps = 0
 
-    def step(self, u_applied: ArrayLike, w: ArrayLike | None = None) -> np.ndarray:
+    def step(self, u_applied: ArrayLike, w: ArrayLike | None = None,
+             t: float | None = None) -> np.ndarray:
         """
         Advance one step with ``u_applied`` and ``w`` held constant; return the new state.
 
@@ -199,6 +295,9 @@ class LinearPlant:
             ``(q,)`` input applied by the actuators (after faults) over the step.
         w : array_like, optional
             ``(m,)`` disturbance over the step; default zeros.
+        t : float, optional
+            Start time (s) of the step, used only to evaluate ``delta_A``; default the
+            plant's own clock :attr:`t`. The clock advances by ``dt`` either way.
 
         Returns
         -------
@@ -208,14 +307,45 @@ class LinearPlant:
         Raises
         ------
         ValueError
-            If an input has the wrong size or is not finite; the state is then unchanged.
+            If an input has the wrong size or is not finite, or ``delta_A`` returns a
+            matrix of the wrong shape or with non-finite entries; the state is then
+            unchanged.
 
         """
         u = self._vector(u_applied, self.q, 'u_applied')
         wv = self._w0 if w is None else self._vector(w, self.m, 'w')
+        if self.delta_A is not None:
+            self._discretise_at(self.t if t is None else float(t))
         self.x = self.Phi @ self.x + self.Gamma_u @ u + self.Gamma_w @ wv
-        self.t += self.dt
+        # k dt rather than a running sum: no drift of the clock that delta_A is read at.
+        self._steps += 1
+        self.t = self._steps * self.dt
         return self.x.copy()
+
+    def _discretise_at(self, t_k: float) -> None:
+        """Set Phi, Gamma_u, Gamma_w to the ZOH of ``A + Delta A(s_k)`` over this step."""
+        s_k = t_k + 0.5 * self.dt if self.delta_A_sampling == 'midpoint' else t_k
+        try:
+            delta = np.array(self.delta_A(s_k), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f'delta_A({s_k:g}) is not a numeric matrix: {exc}') from None
+        if delta.shape != (self.n, self.n):
+            raise ValueError(f'delta_A({s_k:g}) must have shape ({self.n}, {self.n}), got '
+                             f'{delta.shape}')
+        if not np.all(np.isfinite(delta)):
+            raise ValueError(f'delta_A({s_k:g}) contains non-finite entries')
+        if self._last_delta is not None and np.array_equal(delta, self._last_delta):
+            return
+        if not np.any(delta):
+            self.Phi, self.Gamma_u, self.Gamma_w = self._nominal
+        else:
+            n, q = self.n, self.q
+            self._block[:n, :n] = (self.A + delta) * self.dt
+            expo = expm_taylor(self._block)
+            self.Phi = expo[:n, :n].copy()
+            self.Gamma_u = expo[:n, n:n + q].copy()
+            self.Gamma_w = expo[:n, n + q:].copy()
+        self._last_delta = delta
 
     def output(self) -> np.ndarray:
         """Return the measurement ``y = Cy x``."""

@@ -16,6 +16,7 @@ Unknown keys are errors everywhere, so a typo never silently falls back to a def
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 import math
 import numbers
@@ -31,13 +32,14 @@ from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
 from ft_formation.core.faults import fault_from_spec
 from ft_formation.core.gains import check_gains, design_default_gains
+from ft_formation.core.gains_file import read_gains
 from ft_formation.core.graph import Graph
 from ft_formation.core.observer import make_observer
 import numpy as np
 import yaml
 
 __all__ = ['AgentModel', 'ControllerConfig', 'LinkConfig', 'ObserverConfig', 'Scenario',
-           'load_scenario', 'scenario_from_dict']
+           'TimeMatrix', 'load_scenario', 'scenario_from_dict', 'uncertainty_report']
 
 #: Spacing (s) of the time grid on which formation feasibility, disturbance and fault
 #: expressions are checked at load time.
@@ -46,9 +48,11 @@ CHECK_STEP = 0.1
 DEFAULT_FEASIBILITY_TOL = 1e-6
 #: Slack allowed on the delay bound ``0 <= tau(t) <= max`` (floating-point noise).
 DELAY_BOUND_SLACK = 1e-9
+#: Slack on ``||F||_2 <= 1`` and on the range condition of the uncertainty check.
+UNCERTAINTY_SLACK = 1e-9
 
 _TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
-             'graphs', 'switching', 'links', 'faults', 'observer', 'controller')
+             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'design')
 _RESERVED = ('t', 'i', 'N', 'pi', 'e')
 
 
@@ -59,17 +63,90 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+class TimeMatrix:
+    """
+    A matrix of scenario expressions in ``t``: ``t -> (rows, cols)`` array.
+
+    Used for the simulated uncertainty ``Delta A(t)`` of seed 000, Eq. (2). Constant
+    entries are evaluated once; a call evaluates only the time-varying ones.
+
+    Parameters
+    ----------
+    sources : sequence of sequences of str or float
+        One row of expressions (or numbers) per matrix row, all rows of equal length.
+
+    Raises
+    ------
+    ExprError
+        If an entry does not compile; the message starts with ``[row][col]: `` (1-based).
+
+    """
+
+    __slots__ = ('shape', 'functions', 'is_constant', '_base', '_varying')
+
+    def __init__(self, sources: Sequence[Sequence[str | float]]):
+        """Compile every entry (see the class docstring)."""
+        rows = [list(row) for row in sources]
+        if not rows or not rows[0] or any(len(row) != len(rows[0]) for row in rows):
+            raise ExprError('a time matrix needs equal, non-empty rows')
+        self.shape = (len(rows), len(rows[0]))
+        funcs = []
+        for i, row in enumerate(rows):
+            out = []
+            for j, src in enumerate(row):
+                try:
+                    out.append(TimeFunction(src))
+                except ExprError as exc:
+                    raise ExprError(f'[{i + 1}][{j + 1}]: {exc}') from None
+            funcs.append(tuple(out))
+        self.functions = tuple(funcs)
+        self._base = np.array([[f(0.0) if f.is_constant else 0.0 for f in row]
+                               for row in funcs], dtype=float)
+        self._varying = tuple((i, j, f) for i, row in enumerate(funcs)
+                              for j, f in enumerate(row) if not f.is_constant)
+        self.is_constant = not self._varying
+
+    @property
+    def sources(self) -> list[list[str]]:
+        """Return the entries as expression text, row by row."""
+        return [[f.source for f in row] for row in self.functions]
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Evaluate the matrix at time ``t`` (s); return a new float array."""
+        out = self._base.copy()
+        for i, j, f in self._varying:
+            out[i, j] = f(t)
+        return out
+
+    def __reduce__(self):
+        """Pickle by source text (closures do not pickle)."""
+        return (TimeMatrix, (self.sources,))
+
+    def __repr__(self) -> str:
+        """Return the constructor form with the entry sources."""
+        return f'TimeMatrix({self.sources!r})'
+
+
 @dataclass(frozen=True, eq=False)
 class AgentModel:
     """
-    Agent model of seed 000, Eq. (2) with ``Delta A = 0``.
+    Agent model of seed 000, Eq. (2).
 
-    ``x' = A x + B u^F + C omega``, ``y = Cy x``.
+    ``x' = (A + Delta A(t)) x + B u^F + C omega``, ``y = Cy x``.
 
     Attributes
     ----------
     A, B, C, Cy : numpy.ndarray
-        ``(n, n)``, ``(n, q)``, ``(n, nw)`` (disturbance input), ``(p, n)``; read-only.
+        ``(n, n)`` nominal state matrix, ``(n, q)``, ``(n, nw)`` (disturbance input),
+        ``(p, n)``; read-only. Controllers, observers and gain checks use the nominal
+        ``A``.
+    delta_A : TimeMatrix or None
+        The SIMULATED uncertainty ``Delta A(t)``, ``t -> (n, n)`` array (key
+        ``agents.model.delta_A``), applied by the plant only; None for ``Delta A = 0``.
+    E, G_a : numpy.ndarray or None
+        The DESIGN description ``Delta A = E F(t) G_a``, ``F^T F <= I`` (seed 000, Sec.
+        2; key ``agents.model.uncertainty``): ``(n, k)`` and ``(l, n)``, read-only; None
+        when not given (the design then assumes ``Delta A = 0``).
 
     """
 
@@ -77,6 +154,9 @@ class AgentModel:
     B: np.ndarray
     C: np.ndarray
     Cy: np.ndarray
+    delta_A: Any = None
+    E: np.ndarray | None = None
+    G_a: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -207,13 +287,17 @@ class ControllerConfig:
     K1, K2 : list of numpy.ndarray
         One ``(q, n)`` tracking and consensus gain per mode (read-only).
     gains_source : str
-        ``'scenario'`` (given in the file) or ``'default_design'``.
+        ``'scenario'`` (given in the file), ``'file'`` (``controller.gains.file``) or
+        ``'default_design'``.
     check : dict
         Report of ``ft_formation.core.gains.check_gains`` (plus the vertices used under
         ``'effectiveness_vertices'``).
     fault_on_feedforward : bool
         True: the actuator fault also scales ``psi``; False: seed 000, Eq. (7) literally
         (``psi`` bypasses the fault).
+    gains_file : dict or None
+        For ``gains_source == 'file'``: ``file`` (the resolved path) and the file's
+        ``scenario``, ``method`` and ``design`` records; None otherwise.
 
     """
 
@@ -223,6 +307,7 @@ class ControllerConfig:
     gains_source: str
     check: dict
     fault_on_feedforward: bool
+    gains_file: dict | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,6 +317,13 @@ class Scenario:
 
     Indices are 0-based here (``initial_mode``, list positions); fault specs keep the
     user's 1-based ``agent`` and ``channel``.
+
+    ``uncertainty_report`` is the result of :func:`uncertainty_report` (whether the
+    simulated ``Delta A(t)`` stays within the design bound ``E F G_a``, ``||F|| <= 1``, on
+    the run grid), None when the scenario has neither ``agents.model.delta_A`` nor
+    ``agents.model.uncertainty``. A violation is reported, not an error (seed 000's own
+    Example 3 violates its bound). ``design`` is the top-level ``design`` mapping, the
+    parameters of ``ft-formation design`` (validated by that tool), ``{}`` when absent.
     """
 
     name: str
@@ -255,6 +347,8 @@ class Scenario:
     observer: ObserverConfig
     controller: ControllerConfig
     raw: dict = field(repr=False)
+    uncertainty_report: dict | None = None
+    design: dict = field(default_factory=dict)
 
     def laplacians(self) -> list[np.ndarray]:
         """Return the Laplacian of every mode, in mode order."""
@@ -489,13 +583,27 @@ def _check_finite_on(fn: VectorFunction, grid: np.ndarray, key: str, what: str) 
             raise ConfigError(key, f'{what} is not finite at t={t:.2f} s: {val.tolist()}')
 
 
+def _check_finite_matrix(fn: TimeMatrix, grid: np.ndarray, key: str) -> None:
+    for t in grid:
+        try:
+            val = fn(float(t))
+        except ExprError as exc:
+            raise ConfigError(key, str(exc)) from None
+        if not np.all(np.isfinite(val)):
+            i, j = np.argwhere(~np.isfinite(val))[0]
+            raise ConfigError(f'{key}[{i + 1}][{j + 1}]', f'not finite at t={t:.2f} s')
+        if fn.is_constant:
+            return
+
+
 # ------------------------------------------------------------------------ sections
 def _read_agents(data: Any, key: str) -> tuple[int, AgentModel, np.ndarray, Any]:
     sec = _mapping(data, key, ('count', 'model', 'initial_states', 'disturbance'),
                    ('count', 'model', 'initial_states'))
     n_agents = _int(sec['count'], _key(key, 'count'), lo=1)
     mkey = _key(key, 'model')
-    model = _mapping(sec['model'], mkey, ('A', 'B', 'C', 'Cy'), ('A', 'B'))
+    model = _mapping(sec['model'], mkey, ('A', 'B', 'C', 'Cy', 'delta_A', 'uncertainty'),
+                     ('A', 'B'))
     A = _matrix(model['A'], _key(mkey, 'A'), symbol='A')
     n = A.shape[0]
     if A.shape != (n, n):
@@ -510,8 +618,129 @@ def _read_agents(data: Any, key: str) -> tuple[int, AgentModel, np.ndarray, Any]
           if 'Cy' in model else np.eye(n))
     x0 = _matrix(sec['initial_states'], _key(key, 'initial_states'), rows=n_agents, cols=n,
                  symbol=f'(N={n_agents} agents x n={n} states)')
-    return n_agents, AgentModel(_frozen(A), _frozen(B), _frozen(C), _frozen(Cy)), \
-        _frozen(x0), sec.get('disturbance')
+    delta_A = (_time_matrix(model['delta_A'], _key(mkey, 'delta_A'), n)
+               if model.get('delta_A') is not None else None)
+    E = G_a = None
+    if model.get('uncertainty') is not None:
+        ukey = _key(mkey, 'uncertainty')
+        unc = _mapping(model['uncertainty'], ukey, ('E', 'G_a'), ('E', 'G_a'))
+        E = _frozen(_matrix(unc['E'], _key(ukey, 'E'), rows=n, symbol='E (n x k)'))
+        G_a = _frozen(_matrix(unc['G_a'], _key(ukey, 'G_a'), cols=n, symbol='G_a (l x n)'))
+    return n_agents, AgentModel(_frozen(A), _frozen(B), _frozen(C), _frozen(Cy), delta_A,
+                                E, G_a), _frozen(x0), sec.get('disturbance')
+
+
+def _time_matrix(value: Any, key: str, n: int) -> TimeMatrix:
+    """Read an ``n x n`` matrix of expressions in ``t`` (or numbers)."""
+    want = f'expected a {n}x{n} matrix of expressions in t or numbers (a list of {n} rows)'
+    rows = _list(value, key)
+    if len(rows) != n:
+        raise ConfigError(key, f'{want}, got {len(rows)} rows')
+    for i, row in enumerate(rows):
+        if not isinstance(row, (list, tuple)) or len(row) != n:
+            got = f'{len(row)} entries' if isinstance(row, (list, tuple)) else _type_name(row)
+            raise ConfigError(_key(key, i), f'{want}; row has {got}')
+        for j, src in enumerate(row):
+            if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
+                raise ConfigError(f'{_key(key, i)}[{j + 1}]', 'expected an expression in t '
+                                  f'or a number, got {_type_name(src)}')
+    try:
+        return TimeMatrix(rows)
+    except ExprError as exc:
+        text = str(exc)
+        if text.startswith('['):
+            where, _, rest = text.partition(': ')
+            raise ConfigError(f'{key}{where}', rest) from None
+        raise _expr_error(key, exc) from None
+
+
+def uncertainty_report(model: AgentModel, grid: np.ndarray) -> dict | None:
+    """
+    Check the simulated ``Delta A(t)`` against the design bound of seed 000, Sec. 2.
+
+    The design describes the uncertainty as ``Delta A(t) = E F(t) G_a`` with
+    ``F^T(t) F(t) <= I``, i.e. ``||F(t)||_2 <= 1``. At every grid time the check asks
+    whether such an ``F`` exists. General case (any shapes, ``E`` or ``G_a`` singular):
+    ``E F G_a = Delta A`` is solvable iff ``Delta A`` lies in the ranges,
+    ``E E^+ Delta A G_a^+ G_a = Delta A`` (``^+``: Moore-Penrose pseudo-inverse), and
+    then the smallest spectral norm of a solution is ``||E^+ Delta A G_a^+||_2`` (in
+    bases adapted to the row space of ``E`` and the column space of ``G_a`` only one
+    block of ``F`` is determined; the others are free and best set to zero, Parrott).
+    For invertible ``E`` and ``G_a`` this is ``||E^-1 Delta A G_a^-1||_2 <= 1``.
+
+    Parameters
+    ----------
+    model : AgentModel
+        The model with ``delta_A`` and/or ``E``, ``G_a``.
+    grid : numpy.ndarray
+        Times (s) at which ``Delta A`` is checked (the run grid ``0, dt, ..., duration``).
+
+    Returns
+    -------
+    dict or None
+        None if the model has neither ``delta_A`` nor ``E``/``G_a``. Otherwise
+        ``within_bound`` (bool), ``test`` (the condition checked), ``grid_points``,
+        ``grid_step``, ``max_F_norm`` (largest minimal ``||F||_2``) and
+        ``max_F_norm_t``, ``violations`` (grid points outside the bound),
+        ``first_violation_t``, ``max_range_residual``, ``max_delta_A_norm``
+        (``max ||Delta A(t)||_2``), ``design_bound_norm`` (``||E||_2 ||G_a||_2``, the
+        largest ``||Delta A||_2`` the description can produce) and ``note``.
+
+    """
+    if model.delta_A is None and model.E is None:
+        return None
+    grid = np.asarray(grid, dtype=float)
+    step = float(grid[1] - grid[0]) if grid.size > 1 else 0.0
+    n = model.n
+    if model.delta_A is None or model.delta_A.is_constant:
+        values = np.zeros((1, n, n)) if model.delta_A is None else model.delta_A(0.0)[None]
+        times = grid[:1]
+    else:
+        values = np.array([model.delta_A(float(t)) for t in grid])
+        times = grid
+    norms = np.linalg.norm(values, 2, axis=(1, 2)) if values.size else np.zeros(1)
+    report: dict[str, Any] = {
+        'grid_points': int(grid.size), 'grid_step': step,
+        'max_delta_A_norm': float(norms.max()),
+    }
+    if model.E is None:
+        # No design description: the design assumes Delta A = 0 (E = 0, seed 000 Ex. 1-2).
+        bad = norms > UNCERTAINTY_SLACK
+        report.update({
+            'test': 'no agents.model.uncertainty: the design assumes Delta A = 0',
+            'within_bound': not bool(bad.any()), 'max_F_norm': None, 'max_F_norm_t': None,
+            'violations': int(bad.sum()) if times.size > 1 else int(bad.any()) * grid.size,
+            'first_violation_t': float(times[np.argmax(bad)]) if bad.any() else None,
+            'max_range_residual': None, 'design_bound_norm': 0.0,
+            'note': 'simulated Delta A(t) without a design description'})
+        return report
+    E, G = model.E, model.G_a
+    invertible = (E.shape[0] == E.shape[1] and G.shape[0] == G.shape[1]
+                  and np.linalg.matrix_rank(E) == E.shape[0]
+                  and np.linalg.matrix_rank(G) == G.shape[0])
+    E_pinv, G_pinv = np.linalg.pinv(E), np.linalg.pinv(G)
+    F = E_pinv @ values @ G_pinv
+    f_norms = np.linalg.norm(F, 2, axis=(1, 2))
+    residual = np.abs(E @ F @ G - values).max(axis=(1, 2))
+    scale = np.maximum(1.0, np.abs(values).max(axis=(1, 2)))
+    bad = (f_norms > 1.0 + UNCERTAINTY_SLACK) | (residual > UNCERTAINTY_SLACK * scale)
+    worst = int(np.argmax(f_norms))
+    count = int(bad.sum()) if times.size > 1 else int(bad.any()) * grid.size
+    report.update({
+        'test': ('||E^-1 Delta A(t) G_a^-1||_2 <= 1' if invertible else
+                 'E E^+ Delta A G_a^+ G_a = Delta A and ||E^+ Delta A(t) G_a^+||_2 <= 1'),
+        'within_bound': not bool(bad.any()),
+        'max_F_norm': float(f_norms[worst]),
+        'max_F_norm_t': float(times[worst]),
+        'violations': count,
+        'first_violation_t': float(times[np.argmax(bad)]) if bad.any() else None,
+        'max_range_residual': float(residual.max()),
+        'design_bound_norm': float(np.linalg.norm(E, 2) * np.linalg.norm(G, 2)),
+        'note': ('simulated Delta A = 0' if model.delta_A is None else
+                 'reported, not an error: the simulated Delta A(t) may exceed the design '
+                 'bound (seed 000, Example 3 does)'),
+    })
+    return report
 
 
 def _agent_constants(variables: Any, key: str, n_agents: int) -> list[dict[str, float]]:
@@ -935,8 +1164,36 @@ def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]
     return [mat.copy() for _ in range(s)]
 
 
+def _read_gains_file(spec: Mapping, key: str, model: AgentModel, s: int,
+                     base_dir: Path) -> tuple[list, list, dict]:
+    """Read ``controller.gains: {file: PATH}`` (PATH relative to ``base_dir``)."""
+    fkey = _key(key, 'file')
+    rel = _str(spec['file'], fkey)
+    if not rel.strip():
+        raise ConfigError(fkey, 'expected a file path, got an empty string')
+    path = Path(rel).expanduser()
+    if not path.is_absolute():
+        path = base_dir / path
+    try:
+        K1s, K2s, meta = read_gains(path)
+    except OSError as exc:
+        raise ConfigError(fkey, f'cannot read gains file {path}: '
+                          f'{exc.strerror or exc}') from None
+    except (ValueError, TypeError, yaml.YAMLError) as exc:
+        raise ConfigError(fkey, f'gains file {path}: {exc}') from None
+    if len(K1s) != s:
+        raise ConfigError(fkey, f'gains file {path} has {len(K1s)} modes, the scenario has '
+                          f'{s} graph modes')
+    for m, (k1, k2) in enumerate(zip(K1s, K2s)):
+        for name, k in (('K1', k1), ('K2', k2)):
+            if k.shape != (model.q, model.n):
+                raise ConfigError(fkey, f'gains file {path}: modes[{m + 1}].{name} must be '
+                                  f'{model.q}x{model.n} (q x n), got {k.shape[0]}x{k.shape[1]}')
+    return K1s, K2s, {'file': str(path), **meta}
+
+
 def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph],
-                     vertices: list) -> ControllerConfig:
+                     vertices: list, base_dir: Path = Path('.')) -> ControllerConfig:
     sec = _mapping(data if data is not None else {}, key,
                    ('type', 'fault_on_feedforward', 'gains'))
     kind = _str(sec.get('type', 'seed000'), _key(key, 'type'), ('seed000',))
@@ -945,7 +1202,13 @@ def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph]
     gains = sec.get('gains', {'design': 'default'})
     laps = [g.laplacian() for g in graphs]
     s = len(graphs)
-    if isinstance(gains, Mapping) and 'design' in gains:
+    check_key, gains_file = gkey, None
+    if isinstance(gains, Mapping) and 'file' in gains:
+        spec = _mapping(gains, gkey, ('file',), ('file',))
+        K1s, K2s, gains_file = _read_gains_file(spec, gkey, model, s, base_dir)
+        source = 'file'
+        check_key = _key(gkey, 'file')
+    elif isinstance(gains, Mapping) and 'design' in gains:
         spec = _mapping(gains, gkey, ('design', 'q_weight', 'r_weight', 'coupling'))
         _str(spec['design'], _key(gkey, 'design'), ('default',))
         options: dict[str, Any] = {}
@@ -964,7 +1227,7 @@ def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph]
         except ValueError as exc:
             raise ConfigError(gkey, ' '.join(str(exc).split())) from None
     else:
-        spec = _mapping(gains, gkey, ('K1', 'K2'), ('K1', 'K2'))
+        spec = _mapping(gains, gkey, ('K1', 'K2', 'file'), ('K1', 'K2'))
         K1s = _gain_list(spec['K1'], _key(gkey, 'K1'), model.q, model.n, s)
         K2s = _gain_list(spec['K2'], _key(gkey, 'K2'), model.q, model.n, s)
         source = 'scenario'
@@ -972,12 +1235,12 @@ def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph]
     try:
         report = check_gains(model.A, model.B, K1s, K2s, laps, vertices)
     except ValueError as exc:
-        raise ConfigError(gkey, ' '.join(str(exc).split())) from None
+        raise ConfigError(check_key, ' '.join(str(exc).split())) from None
     report = dict(report)
     report['effectiveness_vertices'] = [v if np.ndim(v) == 0 else np.asarray(v).tolist()
                                         for v in vertices]
     return ControllerConfig(kind, [_frozen(k) for k in K1s], [_frozen(k) for k in K2s],
-                            source, report, ff)
+                            source, report, ff, gains_file)
 
 
 # ------------------------------------------------------------------------ entry points
@@ -1049,6 +1312,16 @@ def _build(data: Any, file: str | None) -> Scenario:
     dt = 1.0 / rate
     seed = _int(top.get('seed', 0), 'seed', lo=0)
     n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents')
+    run_grid = _grid(duration, dt)
+    if model.delta_A is not None:
+        _check_finite_matrix(model.delta_A, run_grid, 'agents.model.delta_A')
+    unc_report = uncertainty_report(model, run_grid)
+    design = top.get('design')
+    if design is None:
+        design = {}
+    if not isinstance(design, Mapping):
+        raise ConfigError('design', 'expected a mapping (parameters of ft-formation design), '
+                          f'got {_type_name(design)}')
     check_grid = _grid(duration, CHECK_STEP)
     disturbance = None
     if dist_spec is not None:
@@ -1066,11 +1339,13 @@ def _build(data: Any, file: str | None) -> Scenario:
                                  check_grid)
     observer = _read_observer(top.get('observer'), 'observer', model, dt)
     vertices = _effectiveness_vertices(built, n_agents, model.q, check_grid)
+    base_dir = Path(file).parent if file else Path('.')
     controller = _read_controller(top.get('controller'), 'controller', model, graphs,
-                                  vertices)
+                                  vertices, base_dir)
     return Scenario(
         name=name, file=str(file) if file else '', description=description,
         duration=duration, rate=rate, dt=dt, seed=seed, n_agents=n_agents, model=model,
         x0=x0, offsets=offsets, reference=reference, disturbance=disturbance,
         graphs=graphs, switching=law, initial_mode=initial_mode, link=link, faults=faults,
-        observer=observer, controller=controller, raw=dict(data))
+        observer=observer, controller=controller, raw=dict(data),
+        uncertainty_report=unc_report, design=copy.deepcopy(dict(design)))
