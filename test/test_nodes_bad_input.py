@@ -96,7 +96,7 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
     bad = node.create_publisher(JointState, '/agent_4/output', qos_for('agent_output'))
     scenario = tmp_path / 'example1_max_age.yaml'   # Example 1 with expiring samples
     scenario.write_text(EXAMPLE1.read_text().replace(
-        "  loss: {type: none}", "  loss: {type: none}\n  max_age: 1.0", 1))
+        '  loss: {type: none}', '  loss: {type: none}\n  max_age: 1.0', 1))
     with ProcessGroup() as group:
         agent = _start(group, 'agent', ['-p', f'scenario:={scenario}', '-p', 'agent_id:=1'],
                        env, tmp_path)
