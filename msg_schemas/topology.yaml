@@ -8,10 +8,11 @@ qos:
   reliability: reliable
   durability: transient_local
   history: keep_last
-  depth: 1
+  depth: 10
   why: >-
-    Latched: a node that starts late (or restarts) must learn the current mode and the run's
-    start time at once, without waiting for the next switch.
+    Latched: a node that starts late (or restarts) learns the current mode and the run's
+    start time at once. Depth 10, not 1: switches are announced ahead and can come in
+    bursts (two within the announcement lead), and a receiver must see each of them.
 fields:
   data: {meaning: "JSON object, keys below", unit: none}
 json:
@@ -19,7 +20,8 @@ json:
   start_time: "run start, ROS time in seconds (epoch); scenario time t = now - start_time"
   mode: "mode in force, 1-based"
   name: "the mode's name from the scenario"
-  since: "scenario time (s) at which this mode started"
+  since: "scenario time (s) at which this mode starts; switches are announced announce_lead s (default 0.25) ahead, so a receiver applies the mode from exactly this time"
+  previous_mode: "mode in force before 'since' (1-based), for a receiver whose first message is an announcement"
   switch_index: "number of switches so far"
   adjacency: "N x N weights a_ij (agent i uses agent j's information)"
 validation:

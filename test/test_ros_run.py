@@ -127,9 +127,9 @@ def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
     """
     Parity: per-agent RMS formation error within 10 % + 0.02 of the offline run.
 
-    Differences come from the transport (a sample arriving after the tick at which its
-    artificial delay expired is used one period later) and from mode switches reaching
-    an agent a few milliseconds late; both shift the trajectory slightly.
+    Differences come from the transport: a sample arriving after the tick at which its
+    artificial delay expired is used one period later, which shifts the trajectory
+    slightly. (Mode switches are announced ahead and agree tick for tick.)
     """
     window = ros_trace.t > 2.0
 

@@ -71,12 +71,17 @@ class AgentNode(Node):
         try:
             mode = int(data['mode']) - 1
             since = float(data.get('since', 0.0))
+            previous = int(data.get('previous_mode', mode + 1)) - 1
         except (KeyError, TypeError, ValueError) as err:
             self.diagnostics.drop('malformed', f'topology: {err}')
             return
-        if not 0 <= mode < len(self.scenario.graphs):
+        n_modes = len(self.scenario.graphs)
+        if not (0 <= mode < n_modes and 0 <= previous < n_modes):
             self.diagnostics.drop('malformed', f'topology mode {mode + 1} out of range')
             return
+        if not self._modes:
+            # A late joiner may first hear an announced switch: the mode before it holds.
+            self._modes.append((-math.inf, previous))
         self._modes.append((since, mode))
         self._modes.sort()
 

@@ -28,6 +28,11 @@ class TopologyManager(Node):
         super().__init__('topology_manager')
         self.scenario = load_scenario_param(self)
         delay = float_param(self, 'start_delay', 3.0)
+        # Switches are announced this long before they take effect (the message carries
+        # the switch time): every process then changes mode at the same scenario time,
+        # as seed 000's mode-dependent gains K_sigma(t) assume, whatever the transport
+        # latency. 0 announces a switch when it happens.
+        self.lead = float_param(self, 'announce_lead', 0.25)
         self.path = switching_path(self.scenario)
         self.start_time = ros_now(self) + delay
         self._next = 0
@@ -45,7 +50,7 @@ class TopologyManager(Node):
     def _publish_due(self) -> None:
         t = ros_now(self) - self.start_time
         while self._next < len(self.path.times) and (
-                self._next == 0 or self.path.times[self._next] <= t):
+                self._next == 0 or self.path.times[self._next] <= t + self.lead):
             k = self._next
             mode = int(self.path.modes[k])
             graph = self.scenario.graphs[mode]
@@ -53,10 +58,12 @@ class TopologyManager(Node):
             msg.data = json.dumps({
                 'sender': 'topology_manager', 'start_time': self.start_time,
                 'mode': mode + 1, 'name': graph.name, 'since': float(self.path.times[k]),
+                'previous_mode': int(self.path.modes[k - 1]) + 1 if k else mode + 1,
                 'switch_index': k, 'adjacency': graph.adjacency.tolist()})
             self._pub.publish(msg)
             if k:
-                self.get_logger().info(f't={t:.2f} s: mode {mode + 1} ({graph.name})')
+                self.get_logger().info(f't={self.path.times[k]:.2f} s: mode {mode + 1} '
+                                       f'({graph.name})')
             self._next += 1
 
 

@@ -1,0 +1,76 @@
+"""Integration: seed 000's examples over ROS (one process per agent) against the engine."""
+
+import dataclasses
+from pathlib import Path
+import subprocess
+
+from ft_formation.launch_util import isolated_ros_env
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+#: Example and the shortened duration (s) its ROS run gets in the suite.
+EXAMPLES = {1: 6.0, 2: 6.0, 3: 8.0}
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _run(example: int, tmp_path_factory):
+    """Run one example over ROS and offline; return (scenario, ros trace, offline trace)."""
+    from ft_formation.core.engine import simulate
+    from ft_formation.core.scenario import load_scenario
+    from ft_formation.report.bag import trace_from_bag
+    path = REPO / 'params' / f'seed000_example{example}.yaml'
+    scenario = dataclasses.replace(load_scenario(path), duration=EXAMPLES[example])
+    out = tmp_path_factory.mktemp(f'example{example}')
+    proc = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(path),
+         '--duration', str(scenario.duration), '--out', str(out)],
+        env=isolated_ros_env(), capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    n_ticks = int(round(scenario.duration / scenario.dt)) + 1
+    ros = trace_from_bag(out / 'bag', scenario.name, range(1, scenario.n_agents + 1),
+                         scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
+    return scenario, ros, simulate(scenario)
+
+
+@pytest.fixture(scope='module', params=sorted(EXAMPLES))
+def example(request, tmp_path_factory):
+    """Yield (number, scenario, ros trace, offline trace) of each example."""
+    return (request.param,) + _run(request.param, tmp_path_factory)
+
+
+def test_ros_run_follows_the_offline_engine(example):
+    """Per-agent RMS error after 0.5 s within 10 % + 0.02 of the offline engine's."""
+    _, _, ros, off = example
+    window = ros.t > 0.5
+
+    def rms(trace):
+        return np.sqrt(np.nanmean(np.linalg.norm(trace.error[:, window], axis=2) ** 2, axis=1))
+    assert np.all(np.isfinite(ros.x[:, window, 0]))
+    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+
+
+def test_example1_errors_converge_by_two_seconds(example):
+    """Seed 000, Fig. 1: the tracking errors converge to 0 by t = 2 s (paper's gains)."""
+    number, _, ros, _ = example
+    if number != 1:
+        pytest.skip('claim of Example 1')
+    err = np.linalg.norm(ros.error, axis=2)
+    initial = np.nanmax(err[:, 0])
+    after = np.nanmax(err[:, ros.t >= 2.0])
+    assert initial > 10.0
+    assert after < 0.01 * initial, (initial, after)
+
+
+def test_switching_and_faults_reach_the_agents(example):
+    """Examples 2 and 3: the modes switch and the failure-distribution faults act."""
+    number, scenario, ros, off = example
+    if number == 1:
+        pytest.skip('Example 1 has one mode and no faults')
+    assert len(np.unique(ros.mode[ros.mode > 0])) >= 2
+    applied = np.nanmax(np.abs(ros.f_true))
+    assert applied > 0.01
+    # Switches are announced ahead (topology_manager announce_lead), so every agent
+    # changes mode at the same tick as in the engine.
+    assert np.array_equal(ros.mode, off.mode), np.mean(ros.mode == off.mode)
