@@ -91,6 +91,32 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    """Write an example's report: the paper's figures and claims against our numbers."""
+    from ft_formation.core.engine import simulate
+    from ft_formation.report.seed000 import write_report
+    scenario = _load(args.scenario)
+    if args.duration:
+        import dataclasses
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    out = Path(args.out or f'runs/{scenario.name}-report')
+    print(f'{scenario.name}: offline run ({scenario.duration} s)', flush=True)
+    trace = simulate(scenario)
+    ros_trace = None
+    if args.bag:
+        from ft_formation.report.bag import trace_from_bag
+        n_ticks = int(round(scenario.duration / scenario.dt)) + 1
+        ros_trace = trace_from_bag(args.bag, scenario.name, range(1, scenario.n_agents + 1),
+                                   scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
+    command = f'ft-formation reproduce {args.scenario}'
+    print('verification runs (zero initial state, worst delay) ...', flush=True)
+    path = write_report(scenario, out, trace, command, ros_trace=ros_trace,
+                        ros_command=f'scripts/run_formation.sh --scenario {args.scenario}',
+                        verify=not args.no_verify)
+    print(f'wrote {path}')
+    return 0
+
+
 def cmd_fault(args) -> int:
     """Publish one live fault command (what ``ros2 topic pub --once`` would do)."""
     import rclpy
@@ -121,6 +147,110 @@ def cmd_fault(args) -> int:
         rclpy.shutdown()
 
 
+def _load_with_design(path: str):
+    """
+    Load a scenario and its ``design:`` mapping.
+
+    Until the scenario loader knows the top-level ``design:`` key it rejects it; then
+    the mapping is taken out of the YAML here, the rest is loaded as usual and the
+    mapping is attached as ``scenario.design`` (a transitional shim; with a loader that
+    knows the key this is just ``load_scenario``).
+    """
+    import dataclasses
+    from ft_formation.core.scenario import load_scenario, scenario_from_dict
+    import yaml
+    try:
+        scenario = load_scenario(path)
+        if hasattr(scenario, 'design'):
+            return scenario
+        spec = {}
+    except ConfigError as err:
+        if err.key != 'design':
+            raise
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+        spec = data.pop('design')
+        scenario = scenario_from_dict(data, path)
+    if spec is not None and not isinstance(spec, dict):
+        raise ConfigError('design', 'expected a mapping', path)
+    if dataclasses.is_dataclass(scenario) and 'design' in {
+            f.name for f in dataclasses.fields(scenario)}:
+        return dataclasses.replace(scenario, design=spec or {})
+    object.__setattr__(scenario, 'design', spec or {})
+    return scenario
+
+
+def cmd_design(args) -> int:
+    """Design seed 000 gains by its LMIs (Theorems 1-3), re-check and write them."""
+    from ft_formation.core.gains_file import write_gains
+    from ft_formation.core.lmi import seed000
+    import numpy as np
+    scenario = _load_with_design(args.scenario)
+    spec = dict(getattr(scenario, 'design', None) or {})
+    overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
+    if args.theorem:
+        overrides['method'] = f'seed000_theorem{args.theorem}'
+    problem = seed000.Seed000Problem.from_scenario(scenario, overrides)
+    method = overrides.get('method') or spec.get('method', 'seed000_theorem1')
+    theorem = seed000.METHODS[method]
+    if problem.gamma is None and not args.min_gamma:
+        raise ConfigError('design.gamma', 'missing required key (or use --min-gamma)',
+                          args.scenario)
+
+    def progress(msg):
+        print(f'  {msg}', flush=True)
+
+    print(f'design {scenario.name!r}: seed 000 Theorem {theorem}, N = {problem.n_agents}, '
+          f'n = {problem.n}, q = {problem.q}, s = {problem.n_modes}, '
+          f'tau_bar = {problem.tau_bar:g}, mu_bar = {problem.mu_bar:g}', flush=True)
+    if args.max_tau:
+        tau, res = seed000.max_tau(problem, theorem, lo=0.01,
+                                   hi=max(4.0 * problem.tau_bar, 1.0), tol=1e-2,
+                                   progress=progress)
+        if tau is None:
+            print(f'infeasible: no tau_bar >= 0.01 passes Theorem {theorem}')
+            return 1
+        print(f'max tau_bar = {tau:.4g} s')
+        problem = problem.with_(tau_bar=tau)
+    elif args.min_gamma:
+        gamma, res = seed000.min_gamma(problem, theorem, progress=progress)
+        if gamma is None:
+            print(f'infeasible: Theorem {theorem} has no solution for any gamma '
+                  f'({res.reason})')
+            return 1
+        problem = problem.with_(gamma=gamma)
+    else:
+        res = seed000.design(problem, theorem, progress=progress)
+    if not res.feasible:
+        print(f'infeasible: {res.reason}')
+        return 1
+    sizes = res.sizes
+    print(f'solver: {res.report.solver} {res.report.status} in {res.report.time_s:.2f} s')
+    print(f'LMIs: {sizes["n_lmis"]} ({sizes["n_psi"]} of size {sizes["max_dim"]}), '
+          f'{sizes["n_scalar_vars"]} scalar variables'
+          + (f', solved as {sizes["reduced_channels"]} identical channel groups'
+             if sizes.get('reduced_channels', 1) > 1 else ''))
+    print('re-check (smallest eigenvalue margin, numpy, not the solver):')
+    for check in res.checks:
+        print(f'  {check.name:<28} size {check.size:4d}  margin {check.margin: .4e}  '
+              f'{"ok" if check.ok else "FAIL"}')
+    for m, (k1, k2) in enumerate(zip(res.K1s, res.K2s)):
+        print(f'mode {m + 1}: K1 = {np.array2string(k1, precision=4, suppress_small=True)}')
+        print(f'        K2 = {np.array2string(k2, precision=4, suppress_small=True)}')
+    out = args.out or spec.get('out')
+    if out and not args.out:
+        out = Path(args.scenario).parent / out
+    out = Path(out or f'runs/{scenario.name}-gains.yaml')
+    record = {'theorem': theorem, 'gamma': float(problem.gamma), 'c4': problem.c4,
+              'tau_bar': problem.tau_bar, 'mu_bar': problem.mu_bar,
+              'solver': res.report.solver, 'status': res.report.status,
+              'time_s': round(res.report.time_s, 3),
+              'margins': {c.name: float(c.margin) for c in res.checks}}
+    write_gains(out, res.K1s, res.K2s, scenario.name, f'seed000_theorem{theorem}', record)
+    print(f'wrote {out}')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``ft-formation``."""
     parser = argparse.ArgumentParser(prog='ft-formation', description=__doc__.splitlines()[0])
@@ -145,11 +275,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--scenario', required=True)
     p.add_argument('--out')
     p.set_defaults(func=cmd_report)
+    p = sub.add_parser('reproduce', help='report of a paper example (figures, claims, checks)')
+    p.add_argument('scenario')
+    p.add_argument('--out', help='output directory (default runs/<name>-report)')
+    p.add_argument('--bag', help='bag of the same scenario run over ROS, to compare')
+    p.add_argument('--duration', type=float, help='override the scenario duration (s)')
+    p.add_argument('--no-verify', action='store_true', help='skip the verification runs')
+    p.set_defaults(func=cmd_reproduce)
     p = sub.add_parser('fault', help="send a live fault command, e.g. 'agent=2 channel=1 "
                                      "type=loe value=0.5 start=now'")
     p.add_argument('command', nargs='+')
     p.add_argument('--wait', type=float, default=5.0, help='seconds to wait for the injector')
     p.set_defaults(func=cmd_fault)
+    p = sub.add_parser('design', help='design seed 000 gains by its LMIs (Theorems 1-3)')
+    p.add_argument('scenario')
+    p.add_argument('--out', help='gains file (default: design.out, else runs/<name>-gains.yaml)')
+    p.add_argument('--theorem', type=int, choices=(1, 2, 3))
+    p.add_argument('--min-gamma', action='store_true', help='minimise gamma (one SDP)')
+    p.add_argument('--max-tau', action='store_true', help='largest tau_bar (bisection)')
+    p.add_argument('--gamma', type=float, help='override design.gamma')
+    p.add_argument('--tau-bar', type=float, help='override design.tau_bar (s)')
+    p.set_defaults(func=cmd_design)
     return parser
 
 

@@ -237,5 +237,6 @@ design:
   tau_bar: 1.2                    # s, as tau(t) above
   mu_bar: 0.6
   vertices: 2                     # K = 2 vertices of Eq. (28)-(29), notes Sec. 3
+  solver: clarabel                # first where the LMI is small enough (seed000.CLARABEL_MAX_DIM)
   E: *E_half                      # as agents.model.uncertainty
   G_a: *E_half
