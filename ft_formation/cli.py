@@ -112,7 +112,8 @@ def cmd_reproduce(args) -> int:
     print('verification runs (zero initial state, worst delay) ...', flush=True)
     path = write_report(scenario, out, trace, command, ros_trace=ros_trace,
                         ros_command=f'scripts/run_formation.sh --scenario {args.scenario}',
-                        verify=not args.no_verify)
+                        verify=not args.no_verify, design=not args.no_design,
+                        search=args.search, progress=lambda line: print(f'  {line}', flush=True))
     print(f'wrote {path}')
     return 0
 
@@ -281,6 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--bag', help='bag of the same scenario run over ROS, to compare')
     p.add_argument('--duration', type=float, help='override the scenario duration (s)')
     p.add_argument('--no-verify', action='store_true', help='skip the verification runs')
+    p.add_argument('--no-design', action='store_true', help='skip the LMI design section')
+    p.add_argument('--search', action='store_true',
+                   help='also search the largest tau_bar and smallest gamma (minutes)')
     p.set_defaults(func=cmd_reproduce)
     p = sub.add_parser('fault', help="send a live fault command, e.g. 'agent=2 channel=1 "
                                      "type=loe value=0.5 start=now'")

@@ -110,6 +110,7 @@ controller:
 # Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
 # Example 1 is designed with Theorem 1 (LMIs (26)-(27), one fixed mode, no faults, E = 0).
 design:
+  H: [[1, 0, 0, 0], [0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
   method: seed000_theorem1
   gamma: 12.5                     # H-infinity level (Example 1)
   c4: 0.84

@@ -143,6 +143,7 @@ controller:
 
 # Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
 design:
+  H: [[1, 0, 0, 0], [0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
   method: seed000_theorem3
   gamma: 10.5                     # H-infinity level (Example 2)
   c4: 0.6

@@ -230,6 +230,7 @@ controller:
 
 # Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
 design:
+  H: [[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
   method: seed000_theorem3
   gamma: 5.5                      # H-infinity level (Example 3)
   c4: 0.8

@@ -14,6 +14,6 @@ for ex in 1 2 3; do
     out="$out_root/example$ex"
     echo "== seed 000 example $ex"
     bash "$REPO/scripts/run_formation.sh" --scenario "$scenario" --out "$out/ros"
-    ( ft_exec ft-formation reproduce "$scenario" --bag "$out/ros/bag" --out "$out" )
+    ( ft_exec ft-formation reproduce "$scenario" --bag "$out/ros/bag" --out "$out" --search )
 done
 echo "reports: $out_root/example{1,2,3}/report.md"

@@ -51,3 +51,14 @@ def test_worst_delay_beyond_what_the_gains_tolerate_is_not_stable(example1):
     wild = dataclasses.replace(example1, design={**example1.design, 'tau_bar': 3.0},
                                duration=8.0)
     assert not seed000.worst_delay_run(wild)['stable']
+
+
+def test_design_section_certifies_the_paper_gains_and_checks_ours(example1):
+    """Theorem 1 is feasible at Example 1's parameters; designed gains pass the checks."""
+    text = '\n'.join(seed000.design_section(example1))
+    assert "| feasible at the paper's parameters" in text
+    feasible = next(line for line in text.splitlines() if 'feasible at the paper' in line)
+    assert '| yes, worst re-checked margin' in feasible
+    printed = next(line for line in text.splitlines() if 'printed gains admit' in line)
+    assert printed.endswith('| yes |')
+    assert '(stable)' in text

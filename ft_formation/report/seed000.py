@@ -274,7 +274,8 @@ def claims(scenario, trace, command: str) -> list[str]:
 
 
 def write_report(scenario, out_dir, trace, command: str, ros_trace=None,
-                 ros_command: str | None = None, verify: bool = True) -> Path:
+                 ros_command: str | None = None, verify: bool = True,
+                 design: bool = False, search: bool = False, progress=None) -> Path:
     """
     Write ``report.md`` and the figures of one example into ``out_dir``.
 
@@ -294,6 +295,10 @@ def write_report(scenario, out_dir, trace, command: str, ros_trace=None,
         The command of the ROS run.
     verify : bool
         Run the gain verification (zero-initial-condition attenuation, worst delay).
+    design, search : bool
+        Add the LMI design section (:func:`design_section`), with the searches.
+    progress : callable, optional
+        Called with a line of text while the design runs.
 
     """
     out = Path(out_dir)
@@ -334,6 +339,8 @@ def write_report(scenario, out_dir, trace, command: str, ros_trace=None,
                      f'link: final error (nominal delay: {worst["final_nominal"]:.3g}) '
                      f'| {worst["final_worst"]:.3g} '
                      f'({"stable" if worst["stable"] else "**not stable**"}) |')
+    if design and scenario.design:
+        lines += [''] + design_section(scenario, search=search, progress=progress)
     report = getattr(scenario, 'uncertainty_report', None)
     if report:
         lines += ['', '## Model uncertainty', '', '```', str(report), '```']
@@ -341,3 +348,73 @@ def write_report(scenario, out_dir, trace, command: str, ros_trace=None,
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path
+
+
+def with_gains(scenario, K1s, K2s, source: str):
+    """Return the scenario with other gains, checked as every gain is (Eq. (16) per mode)."""
+    from ft_formation.core.gains import check_gains
+    ctrl = scenario.controller
+    vertices = ctrl.check.get('effectiveness_vertices', [1.0])
+    check = check_gains(scenario.model.A, scenario.model.B, K1s, K2s,
+                        scenario.laplacians(), vertices)
+    check['effectiveness_vertices'] = vertices
+    controller = dataclasses.replace(ctrl, K1=list(K1s), K2=list(K2s), gains_source=source,
+                                     check=check)
+    return dataclasses.replace(scenario, controller=controller)
+
+
+def design_section(scenario, search: bool = False, progress=None) -> list[str]:
+    """
+    Return the Markdown of the LMI design of an example (seed 000, Theorems 1-3).
+
+    At the paper's parameters: feasibility (and, if the paper's fixed deltas make it
+    infeasible, with the deltas free), the certificate of the paper's printed gains, and,
+    with ``search``, the largest certified ``tau_bar`` and the smallest ``gamma``. The
+    designed gains then go through the same verification as the scenario's.
+    """
+    from ft_formation.core.lmi import seed000 as lmi
+    problem = lmi.Seed000Problem.from_scenario(scenario)
+    theorem = lmi.METHODS[scenario.design.get('method', 'seed000_theorem1')]
+    rows = ['## LMI design (seed 000, Theorem %d)' % theorem, '',
+            '| question | paper | ours |', '|---|---|---|']
+    at = (f'gamma = {problem.gamma}, tau_bar = {problem.tau_bar}, mu_bar = {problem.mu_bar}, '
+          f'delta = {list(problem.deltas)}')
+    res = lmi.design(problem, theorem, progress=progress)
+    verdict = (f'yes, worst re-checked margin {res.worst_margin:.3g}' if res.feasible
+               else f'**no**: {res.reason}')
+    rows.append(f"| feasible at the paper's parameters ({at}) | yes (gains printed) "
+                f'| {verdict}, {res.report.solver} {res.report.time_s:.1f} s |')
+    if not res.feasible and any(d is not None for d in problem.deltas):
+        problem = problem.with_(deltas=tuple(None for _ in problem.deltas))
+        res = lmi.design(problem, theorem, progress=progress)
+        rows.append(f'| feasible with the deltas as decision variables | - '
+                    f'| {"yes" if res.feasible else "no: " + str(res.reason)} |')
+    if scenario.controller.gains_source == 'scenario':
+        cert = lmi.certify_gains(problem, theorem, scenario.controller.K1,
+                                 scenario.controller.K2, progress=progress)
+        verdict = 'yes' if cert.feasible else f'**no**: {cert.reason}'
+        rows.append("| the paper's printed gains admit a certificate of this theorem "
+                    f'| yes (implied) | {verdict} |')
+    if search:
+        tau, _ = lmi.max_tau(problem, theorem, lo=0.05, hi=5.0, tol=0.05, progress=progress)
+        rows.append(f'| largest certified tau_bar (bisection on [0.05, 5] s) '
+                    f'| {problem.tau_bar} s used | {_fmt(tau)} s |')
+        gamma, _ = lmi.min_gamma(problem, theorem, progress=progress)
+        rows.append(f'| smallest certified gamma | {scenario.design.get("gamma")} given '
+                    f'| {_fmt(gamma)} |')
+    if res.feasible:
+        designed = with_gains(scenario, res.K1s, res.K2s, 'lmi_design')
+        rows += ['', f'Designed gains (first mode): K1 = `{np.round(res.K1s[0], 4).tolist()}`, '
+                 f'K2 = `{np.round(res.K2s[0], 4).tolist()}`',
+                 '', '| check of the designed gains | result |', '|---|---|',
+                 f'| delay-free closed loop per mode, worst max Re(eig) '
+                 f'| {designed.controller.check["worst"]:.4g} |']
+        if scenario.disturbance is not None:
+            att = empirical_attenuation(designed)
+            rows.append(f'| empirical attenuation, zero initial state '
+                        f'| {_fmt(att["ratio"], ".4g")} (gamma = {att["gamma"]}) |')
+        worst = worst_delay_run(designed)
+        rows.append(f'| constant worst delay tau_bar = {worst["tau_bar"]:.3g} s: final error '
+                    f'| {worst["final_worst"]:.3g} '
+                    f'({"stable" if worst["stable"] else "**not stable**"}) |')
+    return rows
