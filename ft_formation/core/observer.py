@@ -184,10 +184,10 @@ class ExtendedStateObserver:
             raise ValueError(f'A must be square, got shape {self.A.shape}')
         self.B = as_matrix(B, 'B', rows=n)
         self.Cy = as_matrix(Cy, 'Cy', cols=n)
-        self.dt = _positive(dt, 'dt')
-        self.fault_noise = _positive(fault_noise, 'fault_noise')
-        self.state_noise = _positive(state_noise, 'state_noise')
-        self.meas_noise = _positive(meas_noise, 'meas_noise')
+        self.dt = positive_number(dt, 'dt')
+        self.fault_noise = positive_number(fault_noise, 'fault_noise')
+        self.state_noise = positive_number(state_noise, 'state_noise')
+        self.meas_noise = positive_number(meas_noise, 'meas_noise')
         self.n = n
         self.q = self.B.shape[1]
         self.p = self.Cy.shape[0]
@@ -497,7 +497,8 @@ def make_observer(kind: str, A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: floa
     return factory(A, B, Cy, dt, **params)
 
 
-def _positive(value: Any, name: str) -> float:
+def positive_number(value: Any, name: str) -> float:
+    """Return ``value`` as a finite float > 0, or raise ValueError naming ``name``."""
     try:
         val = float(value)
     except (TypeError, ValueError):

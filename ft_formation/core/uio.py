@@ -76,6 +76,7 @@ from typing import Any
 import warnings
 
 from ft_formation.core.errors import GainError
+from ft_formation.core.observer import positive_number
 from ft_formation.core.plant import as_matrix, zoh_discretise
 import numpy as np
 from numpy.typing import ArrayLike
@@ -450,8 +451,8 @@ def check_error_dynamics(M: ArrayLike, dt: float, min_decay: float = 0.0) -> dic
 # ------------------------------------------------------------------ paper design
 def _paper_parameters(aug: AugmentedSystem, gamma: float, eps1: float, Ce: ArrayLike | None,
                       decay: float) -> tuple[float, float, np.ndarray, float]:
-    gamma = _positive(gamma, 'gamma')
-    eps1 = _positive(eps1, 'eps1')
+    gamma = positive_number(gamma, 'gamma')
+    eps1 = positive_number(eps1, 'eps1')
     decay = _nonnegative(decay, 'decay')
     na = aug.n + aug.q
     ce = np.ones((1, na)) if Ce is None else as_matrix(np.atleast_2d(Ce), 'Ce', cols=na)
@@ -636,7 +637,7 @@ def design_paper(aug: AugmentedSystem, gamma: float = 1.0, eps1: float = 100.0,
 # ------------------------------------------------------------- placement design
 def default_poles(size: int, decay: float = 3.0) -> np.ndarray:
     """Return ``size`` distinct real poles from ``-decay`` to ``-2 decay``."""
-    decay = _positive(decay, 'decay')
+    decay = positive_number(decay, 'decay')
     return -decay * (1.0 + np.linspace(0.0, 1.0, size))
 
 
@@ -686,7 +687,7 @@ def design_placement(aug: AugmentedSystem, poles: ArrayLike | None = None,
         ``place_poles`` fails.
 
     """
-    decay = _positive(decay, 'decay')
+    decay = positive_number(decay, 'decay')
     na, p = aug.n + aug.q, aug.p
     co = aug.Co
     if poles is None:
@@ -806,7 +807,7 @@ class UnknownInputObserver:
                  fallback: bool = True, hold: str = 'foh', E: ArrayLike | None = None):
         """Validate, design, check and discretise; parameters are on the class."""
         self.aug = augment(A, B, Cy, F)
-        self.dt = _positive(dt, 'dt')
+        self.dt = positive_number(dt, 'dt')
         if hold not in ('foh', 'mean', 'start'):
             raise ValueError(f"hold must be 'foh', 'mean' or 'start', got {hold!r}")
         self.hold = hold
@@ -996,16 +997,6 @@ def make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float,
     return UnknownInputObserver(A, B, Cy, dt, F=F, design=design, poles=poles, decay=decay,
                                 gamma=gamma, eps1=eps1, Ce=Ce, H=H, J1=J1,
                                 fallback=fallback, hold=hold, E=E)
-
-
-def _positive(value: Any, name: str) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number, got {value!r}') from None
-    if not np.isfinite(val) or val <= 0.0:
-        raise ValueError(f'{name} must be finite and > 0, got {val}')
-    return val
 
 
 def _nonnegative(value: Any, name: str) -> float:

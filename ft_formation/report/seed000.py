@@ -233,6 +233,21 @@ def within_bound_variant(scenario):
     return dataclasses.replace(scenario, model=model), scale
 
 
+def verification_rows(scenario) -> list[str]:
+    """Return the table rows of the gain checks that need no LMI (attenuation, worst delay)."""
+    rows = []
+    if scenario.disturbance is not None:
+        att = empirical_attenuation(scenario)
+        rows.append(f'| empirical attenuation ||Y||_2 / ||w||_2, zero initial state '
+                    f'| {_fmt(att["ratio"], ".4g")} (gamma = {att["gamma"]}) |')
+    worst = worst_delay_run(scenario)
+    rows.append(f'| constant worst delay tau_bar = {worst["tau_bar"]:.3g} s on every link: '
+                f'final error (nominal delay: {worst["final_nominal"]:.3g}) '
+                f'| {worst["final_worst"]:.3g} '
+                f'({"stable" if worst["stable"] else "**not stable**"}) |')
+    return rows
+
+
 def _row(claim, paper, ours, holds, command):
     mark = {True: 'yes', False: '**no**', None: 'n/a'}[holds]
     return f'| {claim} | {paper} | {ours} | {mark} | `{command}` |'
@@ -330,15 +345,7 @@ def write_report(scenario, out_dir, trace, command: str, ros_trace=None,
               f'| delay-free closed loop per mode, worst max Re(eig) (Eq. (16)) '
               f'| {ctrl.check["worst"]:.4g} (mode {ctrl.check["worst_mode"]}) |']
     if verify:
-        if scenario.disturbance is not None:
-            att = empirical_attenuation(scenario)
-            lines.append(f'| empirical attenuation ||Y||_2 / ||w||_2, zero initial state '
-                         f'| {_fmt(att["ratio"], ".4g")} (gamma = {att["gamma"]}) |')
-        worst = worst_delay_run(scenario)
-        lines.append(f'| constant worst delay tau_bar = {worst["tau_bar"]:.3g} s on every '
-                     f'link: final error (nominal delay: {worst["final_nominal"]:.3g}) '
-                     f'| {worst["final_worst"]:.3g} '
-                     f'({"stable" if worst["stable"] else "**not stable**"}) |')
+        lines += verification_rows(scenario)
     if design and scenario.design:
         lines += [''] + design_section(scenario, search=search, progress=progress)
     report = getattr(scenario, 'uncertainty_report', None)
@@ -409,12 +416,5 @@ def design_section(scenario, search: bool = False, progress=None) -> list[str]:
                  '', '| check of the designed gains | result |', '|---|---|',
                  f'| delay-free closed loop per mode, worst max Re(eig) '
                  f'| {designed.controller.check["worst"]:.4g} |']
-        if scenario.disturbance is not None:
-            att = empirical_attenuation(designed)
-            rows.append(f'| empirical attenuation, zero initial state '
-                        f'| {_fmt(att["ratio"], ".4g")} (gamma = {att["gamma"]}) |')
-        worst = worst_delay_run(designed)
-        rows.append(f'| constant worst delay tau_bar = {worst["tau_bar"]:.3g} s: final error '
-                    f'| {worst["final_worst"]:.3g} '
-                    f'({"stable" if worst["stable"] else "**not stable**"}) |')
+        rows += verification_rows(designed)
     return rows
