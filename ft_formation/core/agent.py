@@ -91,6 +91,7 @@ class AgentCore:
         self.mode = scenario.initial_mode
         self.graph = scenario.graphs[self.mode]
         self._u_prev = np.zeros(self.q)
+        self._labels: dict[tuple, list] = {}
         self.tick = 0
 
     # ----------------------------------------------------------------- inputs
@@ -176,7 +177,11 @@ class AgentCore:
         return None if np.isnan(value[0]) else value
 
     def _telemetry(self, k, x, x_hat, h, r, u_cmd, u, f_hat, used):
-        names = schemas.labels('agent_telemetry', {'n': self.n, 'q': self.q}, tuple(used))
+        neighbours = tuple(used)
+        names = self._labels.get(neighbours)
+        if names is None:  # one label list per neighbour set, not one per period
+            names = self._labels[neighbours] = schemas.labels(
+                'agent_telemetry', {'n': self.n, 'q': self.q}, neighbours)
         values = np.concatenate([
             [k, self.mode + 1], x, x_hat, h, r, u_cmd, u, u - u_cmd, f_hat,
             list(used.values())])

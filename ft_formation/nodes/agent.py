@@ -48,8 +48,9 @@ class AgentNode(Node):
         self._pub_out = self.create_publisher(
             self._out_type, schemas.topic('agent_output', self.agent_id),
             qos_for('agent_output'))
+        self._tel_type = message_class('agent_telemetry')
         self._pub_tel = self.create_publisher(
-            message_class('agent_telemetry'), schemas.topic('agent_telemetry', self.agent_id),
+            self._tel_type, schemas.topic('agent_telemetry', self.agent_id),
             qos_for('agent_telemetry'))
         for j in range(1, self.scenario.n_agents + 1):
             if j != self.agent_id:
@@ -164,7 +165,7 @@ class AgentNode(Node):
         out.name = self._names_xi
         out.position = [float(v) for v in result.output]
         self._pub_out.publish(out)
-        tel = message_class('agent_telemetry')()
+        tel = self._tel_type()
         tel.header.stamp = out.header.stamp
         tel.header.frame_id = out.header.frame_id
         tel.name = list(result.telemetry_names)
