@@ -106,6 +106,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import cvxpy as cp
 from ft_formation.core.errors import ConfigError
+from ft_formation.core.lmi.blocks import CvxpyOps, NumpyOps, symmetric
 from ft_formation.core.lmi.certificate import certify, LmiCheck, solve, SolveReport
 import numpy as np
 
@@ -567,40 +568,6 @@ class Seed000Problem:
 
 
 # ------------------------------------------------------------------------ assembly
-class _Np:
-    """numpy back-end of the assembler."""
-
-    kron = staticmethod(np.kron)
-
-    @staticmethod
-    def bmat(rows):
-        return np.block(rows)
-
-
-class _Cp:
-    """cvxpy back-end of the assembler."""
-
-    kron = staticmethod(cp.kron)
-
-    @staticmethod
-    def bmat(rows):
-        return cp.bmat(rows)
-
-
-def _sym(blocks: dict, dims: list, ops) -> Any:
-    """Assemble the symmetric block matrix whose upper blocks are ``blocks[(i, j)]``."""
-    rows = []
-    for i, di in enumerate(dims):
-        row = []
-        for j, dj in enumerate(dims):
-            if (i, j) in blocks:
-                row.append(blocks[(i, j)])
-            elif (j, i) in blocks:
-                row.append(blocks[(j, i)].T)
-            else:
-                row.append(np.zeros((di, dj)))
-        rows.append(row)
-    return ops.bmat(rows)
 
 
 def _theta_blocks(p: Seed000Problem, v: dict, ops, alpha: int, row: np.ndarray,
@@ -833,7 +800,7 @@ def lmi_matrices(p: Seed000Problem, theorem: int, v: dict, backend: str = 'numpy
         R1).
 
     """
-    ops = _Cp if backend == 'cvxpy' else _Np
+    ops = CvxpyOps if backend == 'cvxpy' else NumpyOps
     if theorem not in (1, 2, 3):
         raise ValueError(f'theorem must be 1, 2 or 3, got {theorem!r}')
     N = p.n_agents
@@ -864,18 +831,18 @@ def lmi_matrices(p: Seed000Problem, theorem: int, v: dict, backend: str = 'numpy
                     b, dims, _ = _theta_blocks(p, v, ops, a, row, lk, dk,
                                                f0[:lk.shape[0] * p.q], theorem,
                                                ws[:0], wm[:0], eliminate)
-                    out.append((f'{name}[eig {c + 1}]', _sym(b, dims, ops), '<'))
+                    out.append((f'{name}[eig {c + 1}]', symmetric(b, dims, ops), '<'))
             else:
                 b, dims, _ = _theta_blocks(p, v, ops, a, row, lap, dmat, f0, theorem, ws, wm,
                                            eliminate)
-                out.append((name, _sym(b, dims, ops), '<'))
+                out.append((name, symmetric(b, dims, ops), '<'))
     xs = [0] if p.common_lyapunov else range(p.n_modes)
     for a in xs:
         out.append((f'X[mode {a + 1}]', v['X'][a], '>'))
     for key in ('Q', 'R1', 'R2'):
         out.append((key, v[key], '>'))
     rcc = {(0, 0): v['Q'], (0, 1): v['S'], (1, 1): v['Q']}
-    out.append(('RCC [Q S; * Q]', _sym(rcc, [p.n, p.n], ops), '>'))
+    out.append(('RCC [Q S; * Q]', symmetric(rcc, [p.n, p.n], ops), '>'))
     # Free deltas need no constraint of their own: the -delta I diagonal blocks of Psi
     # force delta > 0.
     return out
