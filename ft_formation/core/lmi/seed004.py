@@ -384,7 +384,7 @@ def _lmi_core(pb: Seed004Problem, v: dict, ops, lap: np.ndarray, ete: np.ndarray
         m = pb.m
         res = Q0 @ B - B @ v['Qt']
         eq20 = symmetric({(0, 0): v['eta'] * np.eye(n), (0, 1): res,
-                           (1, 1): v['eta'] * np.eye(m)}, [n, m], ops)
+                          (1, 1): v['eta'] * np.eye(m)}, [n, m], ops)
         out.append(('(20)', eq20, '>'))
         out.append(('He(Q~)', _he(v['Qt']), '>'))
     return out
