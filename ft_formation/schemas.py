@@ -15,7 +15,7 @@ import yaml
 
 SCHEMA_NAMES = (
     'agent_output', 'agent_telemetry', 'topology', 'fault_state', 'fault_command',
-    'fault_response', 'reference', 'diagnostics',
+    'fault_response', 'reference', 'diagnostics', 'physics_state',
 )
 
 
@@ -66,7 +66,8 @@ def labels(name: str, sizes: dict[str, int], neighbours: tuple[int, ...] = ()) -
     name : str
         Schema name with a ``labels`` section.
     sizes : dict
-        Size of each symbolic length used in the schema (``n``, ``q``).
+        Size of each symbolic length used in the schema (``n``, ``q``, ``n_out``; a
+        schema's ``sizes`` section documents the symbols that are not model dimensions).
     neighbours : tuple of int
         1-based ids of the in-neighbours in use (for ``used_stamp``).
 

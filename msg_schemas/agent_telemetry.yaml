@@ -27,7 +27,9 @@ labels:
   u_cmd: q         # command sent to the actuators (before the fault)
   u: q             # what the actuators applied (after the fault)
   f_true: q        # lumped actuator fault u - u_cmd
-  f_hat: q         # observer's estimate of f_true
+  f_hat: q         # observer's estimate of f_true (input units; seed 004: B^+ F f_hat_paper)
+  coupling: 1      # neighbour-term weight in force: seed 004 d_i(t) (adaptive, Eq. (21)) or g (constant, Eq. (12)), 0 decentralised; 1.0 for seed 000
+  xi_phys: n       # interaction term xi_i of seed 004, Eq. (1), applied to the plant this period (from the coupled agents' true states); zeros without interaction
   used_stamp: neighbours   # one per in-neighbour j in use: stamp (scenario s) of j's sample
 validation:
   unknown_sender: "frame_id is not 'agent_<i>' with i the topic's agent"

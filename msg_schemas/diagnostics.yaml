@@ -15,5 +15,5 @@ fields:
   status[].name: {meaning: "'ft_formation/<node name>'", unit: none}
   status[].hardware_id: {meaning: "'agent_<i>' or the node name", unit: none}
   status[].level: {meaning: "OK, or WARN once anything was dropped", unit: none}
-  status[].values: {meaning: "KeyValue counters: dropped.<reason>, link.<j>.<sent|delivered|dropped|expired>, link.<j>.delay_mean, link.<j>.delay_min, link.<j>.delay_max", unit: "count, s"}
+  status[].values: {meaning: "KeyValue counters: dropped.<reason> (agent_output, topology, fault_state input), dropped.physics.<reason> (physics_state input), link.<j>.<sent|delivered|dropped|expired>, link.<j>.delay_mean, link.<j>.delay_min, link.<j>.delay_max, physics.<j>.<received|used|late|max_lag_ticks> (true states of physically coupled agent j: late = ticks that used an older state than x_j(t_k))", unit: "count, s, ticks"}
 validation: {}

@@ -110,7 +110,7 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
             msg.header.stamp.nanosec = int((now % 1) * 1e9)
             msg.header.frame_id = frame
             msg.position = [float(v) for v in values]
-            msg.name = names or [f'xi.{k}' for k in range(len(values))]
+            msg.name = names or [f'out.{k}' for k in range(len(values))]
             return msg
         for msg in (sample(frame='agent_7'), sample(frame='intruder'),
                     sample(values=(0.0, 1.0)), sample(values=(0.0, math.nan, 0.0, 0.0)),

@@ -663,3 +663,194 @@ def test_gains_file_errors(tmp_path):
     # gains that do not stabilise fail check_gains, at the same key
     bad = -np.array(load_scenario(EXAMPLE1).controller.K1[0])
     _fails(_write(tmp_path, _example1_gains(tmp_path, K1=bad)), key, 'closed loop max Re')
+
+
+# ------------------------------------------------------------------ seed 004
+CASE1 = PARAMS / 'seed004_case1_printed.yaml'
+CASE2 = PARAMS / 'seed004_case2_printed.yaml'
+
+
+@pytest.fixture
+def quiet():
+    """Silence the expected load-time warnings (Case 2's Assumption 2.2 report)."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        yield
+
+
+def test_seed004_cases_load(quiet):
+    """The four seed 004 files load; printed gains give Hurwitz loops; sizes as printed."""
+    for name, kind in (('case1_printed', 'seed004_constant'),
+                       ('case1_decentralised', 'seed004_decentralised'),
+                       ('case2_printed', 'seed004_adaptive'),
+                       ('case2_decentralised', 'seed004_decentralised')):
+        sc = load_scenario(PARAMS / f'seed004_{name}.yaml')
+        assert sc.controller.kind == kind and sc.controller.is_seed004
+        assert sc.controller.check['hurwitz'], name
+        assert sc.observer.kind == 'uio'
+    c1 = load_scenario(CASE1)
+    assert (c1.model.n, c1.model.q, c1.model.p) == (6, 4, 3)
+    assert np.linalg.matrix_rank(c1.model.B) == 3             # rank-deficient: allowed
+    assert c1.controller.Kx.shape == (4, 6) and c1.controller.Kc.shape == (4, 3)
+    assert c1.controller.g == 1.0 and c1.interaction is None
+    c2 = load_scenario(CASE2)
+    assert c2.controller.tau == (1.0, 1.0, 1.0) and c2.controller.d0 == (1.0, 1.0, 1.0)
+    assert c2.controller.Xi.shape == (2, 2) and c2.interaction.kind == 'sin_coupling'
+    assert c2.model.A[3, 1] == -0.6366
+
+
+def _case(path=CASE2):
+    return yaml.safe_load(path.read_text())
+
+
+@pytest.mark.parametrize('change, key, fragment', [
+    (lambda d: d['controller']['gains'].update(Kx=[[1.0, 2.0]]), 'controller.gains.Kx[1]',
+     'expected a 1x4 matrix'),
+    (lambda d: d['controller']['gains'].update(Ld=[[1.0, 2.0, 3.0]]),
+     'controller.gains.Ld[1]', '1x2'),
+    (lambda d: d['controller']['gains'].update(Xi=[[1.0, 2.0]]), 'controller.gains.Xi',
+     '2x2'),
+    (lambda d: d['controller']['gains'].update(Xi=[[1.0, '.nan'], [0, 1]]),
+     'controller.gains.Xi[1][2]', 'expected a number'),
+    (lambda d: d['controller']['gains'].pop('Xi'), 'controller.gains.Xi', 'missing'),
+    (lambda d: d['controller'].update(tau=-1.0), 'controller.tau', 'must be > 0'),
+    (lambda d: d['controller'].update(tau=[1.0, 2.0]), 'controller.tau', 'expected 3'),
+    (lambda d: d['controller'].update(d0='x'), 'controller.d0', 'expected a number'),
+    (lambda d: d['controller'].update(g=1.0), 'controller.g', 'unknown key'),
+    (lambda d: d['controller'].update(type='seed004_other'), 'controller.type',
+     'unknown value'),
+    (lambda d: d['controller'].update(fault_on_feedforward=True),
+     'controller.fault_on_feedforward', 'unknown key'),
+    (lambda d: d['observer'].update(type='eso', design=None) or d['observer'].pop('design'),
+     'observer.type', 'needs the UIO'),
+    (lambda d: d['graphs']['modes'][0].update(edges=[[1, 2], [2, 1], [1, 3], [3, 1],
+                                                     [2, 3]]),
+     'graphs.modes[1]', 'undirected'),
+    (lambda d: d['formation'].update(offsets=[0, 0, 0, 'sin(t)']), 'formation.offsets',
+     'must be 0 for seed 004'),
+    (lambda d: d['formation'].update(reference=[0.1, 0, 0, 0]), 'formation.reference',
+     'must be 0 for seed 004'),
+    (lambda d: d['interaction'].update(state=5), 'interaction.state', 'must be <= 4'),
+    (lambda d: d['interaction'].update(row=0), 'interaction.row', 'must be >= 1'),
+    (lambda d: d['interaction'].update(type='spring'), 'interaction.type', 'unknown value'),
+    (lambda d: d['interaction'].update(weights=[[0, 1], [1, 0]]), 'interaction.weights',
+     '3x3'),
+    (lambda d: d['interaction']['weights'][0].__setitem__(1, -0.3),
+     'interaction.weights[1][2]', '>= 0'),
+    (lambda d: d['interaction']['weights'][1].__setitem__(1, 0.3),
+     'interaction.weights[2][2]', 'diagonal'),
+    (lambda d: d['interaction']['bound'].update(La=[[1.0]]), 'interaction.bound.La', '3x3'),
+    (lambda d: d['interaction']['bound'].update(Ca=[[1.0, 0.0]]),
+     'interaction.bound.Ca[1]', '4 numbers'),
+    (lambda d: d['interaction'].pop('bound'), 'interaction.bound', 'missing'),
+    (lambda d: d['interaction'].update(colour='red'), 'interaction.colour', 'unknown key'),
+])
+def test_seed004_bad_input_names_the_key(tmp_path, quiet, change, key, fragment):
+    """Every seed 004 key's bad value is a one-line ConfigError naming that key."""
+    data = _case()
+    change(data)
+    _fails(_write(tmp_path, data), key, fragment)
+
+
+def test_seed004_constant_bad_g_and_kg(tmp_path, quiet):
+    """controller.g must be > 0; K_g must be m x p."""
+    data = _case(CASE1)
+    data['controller']['g'] = 0.0
+    _fails(_write(tmp_path, data), 'controller.g', 'must be > 0')
+    data = _case(CASE1)
+    data['controller']['gains']['Kg'] = [[1.0, 2.0, 3.0]]
+    _fails(_write(tmp_path, data), 'controller.gains.Kg', 'expected a 4x3 matrix')
+
+
+def test_seed000_still_requires_full_rank_b(tmp_path):
+    """Only seed 004 controllers accept a rank-deficient B (Case 1); seed 000 does not."""
+    data = _case(CASE1)
+    data['controller'] = {'type': 'seed000'}
+    data['observer'] = {'type': 'none'}
+    _fails(_write(tmp_path, data), 'agents.model.B', 'full column rank')
+
+
+def test_seed004_unstable_gains_warn_but_load(tmp_path, quiet):
+    """A closed loop that is not Hurwitz is warned about, not refused (printed gains run)."""
+    import warnings
+    data = _case(CASE1)
+    data['controller']['gains']['Kg'] = (-np.array(data['controller']['gains']['Kg'])).tolist()
+    path = _write(tmp_path, data)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        sc = load_scenario(path)
+    assert not sc.controller.check['hurwitz']
+    assert any('not Hurwitz' in str(w.message) for w in caught)
+
+
+def test_seed004_gains_files(tmp_path, quiet):
+    """controller.gains.file and observer.file read seed 004 gains files (relative)."""
+    from ft_formation.core.gains_file import write_seed004_gains
+    printed = load_scenario(CASE2)
+    write_seed004_gains(tmp_path / 'g' / 'c2.yaml',
+                        {'Kx': printed.controller.Kx, 'Ld': printed.controller.Kc,
+                         'Xi': printed.controller.Xi, 'Kg': [[9.0, 9.0]]},
+                        {'theorem': '4.2', 'note': 'printed'})
+    data = _case()
+    data['controller']['gains'] = {'file': 'g/c2.yaml'}
+    sc = load_scenario(_write(tmp_path, data))
+    assert sc.controller.gains_source == 'file'
+    assert np.array_equal(sc.controller.Xi, printed.controller.Xi)
+    assert sc.controller.gains_file['meta'] == {'theorem': '4.2', 'note': 'printed'}
+    # the UIO from a file: H and J1 of the placement design, design 'given' implied
+    from ft_formation.core.uio import make_uio
+    m = printed.model
+    obs = make_uio(m.A, m.B, m.Cy, printed.dt, design='placement')
+    write_seed004_gains(tmp_path / 'g' / 'uio.yaml',
+                        {'H': obs.matrices.H, 'J1': obs.matrices.J1}, {})
+    data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml'}
+    sc = load_scenario(_write(tmp_path, data))
+    assert sc.observer.params['design'] == 'given'
+    assert np.allclose(sc.observer.params['H'], obs.matrices.H)
+    assert sc.observer.gains_file['file'] == str(tmp_path / 'g' / 'uio.yaml')
+    # errors: one line naming the key
+    data['controller'] = {'type': 'seed004_constant', 'gains': {'file': 'g/uio.yaml'}}
+    _fails(_write(tmp_path, data), 'controller.gains.file', 'has no Kx')
+    data = _case()
+    data['controller']['gains'] = {'file': 'nowhere.yaml'}
+    _fails(_write(tmp_path, data), 'controller.gains.file', 'cannot read gains file')
+    (tmp_path / 'bad.yaml').write_text('format: ft_formation/seed004-gains-v1\nKx: [[1, 2]]\n')
+    data['controller']['gains'] = {'file': 'bad.yaml'}
+    _fails(_write(tmp_path, data, 'scn.yaml'), 'controller.gains.file', 'has no Ld')
+    (tmp_path / 'short.yaml').write_text('format: ft_formation/seed004-gains-v1\n'
+                                         'Kx: [[1, 2]]\nLd: [[1, 2]]\nXi: [[1, 2], [3, 4]]\n')
+    data['controller']['gains'] = {'file': 'short.yaml'}
+    _fails(_write(tmp_path, data, 'scn.yaml'), 'controller.gains.file', 'Kx')
+    data = _case()
+    data['observer'] = {'type': 'uio', 'file': 'g/c2.yaml'}
+    _fails(_write(tmp_path, data), 'observer.file', 'has no H')
+    data['observer'] = {'type': 'eso', 'file': 'g/uio.yaml'}
+    _fails(_write(tmp_path, data), 'observer.file', "only for observer type 'uio'")
+    data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml', 'design': 'paper'}
+    _fails(_write(tmp_path, data), 'observer.design', "must be 'given'")
+    data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml', 'H': [[1.0]]}
+    _fails(_write(tmp_path, data), 'observer.H', 'not both')
+
+
+def test_seed004_gains_file_format(tmp_path):
+    """write/read round trip; bad content is a ValueError naming the key."""
+    from ft_formation.core.gains_file import read_seed004_gains, write_seed004_gains
+    path = tmp_path / 'g.yaml'
+    write_seed004_gains(path, {'Kx': [[1.0, 2.0]], 'Xi': np.eye(2)}, {'who': 'test'})
+    gains, meta = read_seed004_gains(path)
+    assert set(gains) == {'Kx', 'Xi'} and np.array_equal(gains['Xi'], np.eye(2))
+    assert meta == {'who': 'test'}
+    assert yaml.safe_load(path.read_text())['format'] == 'ft_formation/seed004-gains-v1'
+    with pytest.raises(ValueError, match='^Q: unknown gain'):
+        write_seed004_gains(path, {'Q': [[1.0]]}, {})
+    for text, match in (('format: other\n', '^format'),
+                        ('format: ft_formation/seed004-gains-v1\nKx: [[1, .nan]]\n', '^Kx'),
+                        ('format: ft_formation/seed004-gains-v1\nKx: [[1], [1, 2]]\n', '^Kx'),
+                        ('format: ft_formation/seed004-gains-v1\nKx: [[1]]\nK: 1\n', '^K:'),
+                        ('format: ft_formation/seed004-gains-v1\nmeta: {}\n', '^no gains'),
+                        ('format: ft_formation/seed004-gains-v1\nKx: [[1]]\nmeta: 3\n',
+                         '^meta')):
+        path.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            read_seed004_gains(path)

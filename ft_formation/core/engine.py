@@ -5,6 +5,11 @@ The bus applies nothing itself: every sample goes to the receiver's own link mod
 (:mod:`ft_formation.core.channel`), exactly as in a ROS run; the switching path and the
 fault schedule come from the same seeded models the topology manager and the fault
 injector use. A run is therefore deterministic for a given scenario seed.
+
+Physics (seed 004's interaction term, Eq. (1)): at each tick, before any agent steps,
+every agent is offered the TRUE states of the agents it is physically coupled to at that
+tick (:meth:`~ft_formation.core.agent.AgentCore.offer_state`), which is what a ROS agent
+receives on ``/agent_<j>/physics_state`` when no process is late.
 """
 
 from __future__ import annotations
@@ -48,6 +53,11 @@ def simulate(scenario, duration: float | None = None, progress=None):
     for k in range(n_ticks):
         t = k * scenario.dt
         mode = path.mode_at(t)
+        if scenario.interaction is not None:
+            states = [agent.plant.x.copy() for agent in agents]
+            for agent in agents:
+                for j in agent.physics.sources:
+                    agent.offer_state(j, t, states[j])
         outputs = []
         for agent in agents:
             if agent.mode != mode:
@@ -67,6 +77,9 @@ def simulate(scenario, duration: float | None = None, progress=None):
              for a in agents for j, link in a.links.items() if link.stats.sent}
     switches = [(float(tt), int(m) + 1) for tt, m in zip(path.times, path.modes)
                 if tt <= duration]
-    return builder.build(links=links, switches=switches, meta={
-        'source': 'offline', 'seed': int(scenario.seed), 'duration': duration,
-        'wall_time_s': time.perf_counter() - started})
+    meta = {'source': 'offline', 'seed': int(scenario.seed), 'duration': duration,
+            'wall_time_s': time.perf_counter() - started}
+    if scenario.interaction is not None:
+        meta['physics'] = {f'{j + 1}->{a.agent_id}': dict(stats)
+                           for a in agents for j, stats in a.physics.stats.items()}
+    return builder.build(links=links, switches=switches, meta=meta)

@@ -1,9 +1,9 @@
 """
 Linear agent model of seed 000, Eq. (2), with an exact zero-order-hold step.
 
-The continuous model is seed 000, Eq. (2)::
+The continuous model is seed 000, Eq. (2), plus seed 004's interaction term::
 
-    x' = (A + Delta A(t)) x + B u^F + C w,        y = Cy x
+    x' = (A + Delta A(t)) x + B u^F + C w + xi,        y = Cy x
 
 ``u^F`` is the input the actuators really apply (after faults), ``w`` the external
 disturbance and ``Delta A(t)`` the simulated model uncertainty (optional; the paper's
@@ -11,6 +11,12 @@ design describes it as ``E F(t) G_a`` with ``F^T F <= I``, which the scenario lo
 checks, not this module). Departure from the paper: the paper has no measurement
 equation (every agent knows its own state, Assumption A3); ``Cy`` is added so that
 observers can be plugged in. ``Cy = I_n`` reproduces the paper.
+
+``xi`` is the physical interaction term ``xi_i(x, t)`` of seed 004, Eq. (1)
+(``core/interaction.py``): it depends on the other agents' true states, which the caller
+provides once per step, so it is held constant over the step like ``u^F`` and ``w`` and
+enters through ``Gamma_xi = int_0^dt exp(A s) ds`` (exact for the held value; the true
+``xi(x(t))`` varies within the step, an ``O(dt)`` departure per step).
 """
 
 from __future__ import annotations
@@ -163,8 +169,9 @@ class LinearPlant:
     One agent ``x' = (A + Delta A(t)) x + B u^F + C w``, ``y = Cy x`` (seed 000, Eq. (2)).
 
     Without ``delta_A`` the step is the exact zero-order-hold solution with ``u^F`` and
-    ``w`` constant over the step, computed once from one ``scipy.linalg.expm`` of
-    ``[[A, B, C], [0, 0, 0]] dt`` (the fast path: one matrix-vector product per step).
+    ``w`` (and ``xi``) constant over the step, computed once from one
+    ``scipy.linalg.expm`` of ``[[A, B, C, I], [0, 0, 0, 0]] dt`` (the fast path: one
+    matrix-vector product per step).
 
     With ``delta_A`` the step ``k`` (from ``t_k = k dt`` to ``t_k + dt``) uses the exact
     zero-order hold of the frozen matrix ``A_k = A + Delta A(s_k)``, held over the step,
@@ -203,6 +210,9 @@ class LinearPlant:
         ``dt``) unless :meth:`step` is given ``t``.
     delta_A_sampling : str
         ``'start'`` (default) or ``'midpoint'``, see above.
+    interaction : bool
+        Accept the interaction term ``xi`` of seed 004, Eq. (1) in :meth:`step` (an
+        extra held input through ``Gamma_xi``). Default False.
 
     Attributes
     ----------
@@ -212,8 +222,10 @@ class LinearPlant:
         Time advanced by :meth:`step` since construction or :meth:`reset`: ``k dt``
         after ``k`` steps.
     Phi, Gamma_u, Gamma_w : numpy.ndarray
-        Discrete matrices: ``x+ = Phi x + Gamma_u u + Gamma_w w``. With ``delta_A``
-        those of the last step taken (the nominal ones before the first step).
+        Discrete matrices: ``x+ = Phi x + Gamma_u u + Gamma_w w (+ Gamma_xi xi)``. With
+        ``delta_A`` those of the last step taken (the nominal ones before the first step).
+    Gamma_xi : numpy.ndarray or None
+        ``int_0^dt exp(A s) ds`` (``(n, n)``) with ``interaction=True``, else None.
 
     """
 
@@ -221,7 +233,7 @@ class LinearPlant:
                  Cy: ArrayLike | None = None, x0: ArrayLike | None = None,
                  dt: float = 0.02,
                  delta_A: Callable[[float], ArrayLike] | None = None,
-                 delta_A_sampling: str = 'start'):
+                 delta_A_sampling: str = 'start', interaction: bool = False):
         """Validate the arguments and set up; parameters are on the class."""
         self.A = as_matrix(A, 'A')
         n = self.A.shape[0]
@@ -249,15 +261,22 @@ class LinearPlant:
                              f'got {delta_A_sampling!r}')
         self.delta_A = delta_A
         self.delta_A_sampling = delta_A_sampling
-        self.Phi, (self.Gamma_u, self.Gamma_w) = zoh_discretise(
-            self.A, [self.B, self.C], dt)
-        self._nominal = (self.Phi, self.Gamma_u, self.Gamma_w)
-        # Block [[A + Delta A, B, C], [0, 0, 0]] dt of the per-step ZOH; only the top-left
-        # n x n part changes from step to step.
-        self._block = np.zeros((n + self.q + self.m, n + self.q + self.m))
+        self.interaction = bool(interaction)
+        inputs = [self.B, self.C] + ([np.eye(n)] if self.interaction else [])
+        self.Phi, gammas = zoh_discretise(self.A, inputs, dt)
+        self.Gamma_u, self.Gamma_w = gammas[0], gammas[1]
+        self.Gamma_xi = gammas[2] if self.interaction else None
+        self._nominal = (self.Phi, self.Gamma_u, self.Gamma_w, self.Gamma_xi)
+        # Block [[A + Delta A, B, C, (I)], [0, 0, 0, (0)]] dt of the per-step ZOH; only the
+        # top-left n x n part changes from step to step.
+        width = n + self.q + self.m + (n if self.interaction else 0)
+        self._block = np.zeros((width, width))
         self._block[:n, :n] = self.A * dt
         self._block[:n, n:n + self.q] = self.B * dt
-        self._block[:n, n + self.q:] = self.C * dt
+        self._block[:n, n + self.q:n + self.q + self.m] = self.C * dt
+        if self.interaction:
+            self._block[:n, n + self.q + self.m:] = np.eye(n) * dt
+        self._xi0 = np.zeros(n)
         self._last_delta: np.ndarray | None = None
         self._w0 = np.zeros(self.m)
         self.x = np.zeros(n)
@@ -285,7 +304,7 @@ class LinearPlant:
         self._steps = 0
 
     def step(self, u_applied: ArrayLike, w: ArrayLike | None = None,
-             t: float | None = None) -> np.ndarray:
+             t: float | None = None, xi: ArrayLike | None = None) -> np.ndarray:
         """
         Advance one step with ``u_applied`` and ``w`` held constant; return the new state.
 
@@ -298,6 +317,9 @@ class LinearPlant:
         t : float, optional
             Start time (s) of the step, used only to evaluate ``delta_A``; default the
             plant's own clock :attr:`t`. The clock advances by ``dt`` either way.
+        xi : array_like, optional
+            ``(n,)`` interaction term of seed 004, Eq. (1), held over the step; needs
+            ``interaction=True``. Default zeros.
 
         Returns
         -------
@@ -314,9 +336,14 @@ class LinearPlant:
         """
         u = self._vector(u_applied, self.q, 'u_applied')
         wv = self._w0 if w is None else self._vector(w, self.m, 'w')
+        if xi is not None and not self.interaction:
+            raise ValueError('xi given to a plant built without interaction=True')
+        xv = self._xi0 if xi is None else self._vector(xi, self.n, 'xi')
         if self.delta_A is not None:
             self._discretise_at(self.t if t is None else float(t))
         self.x = self.Phi @ self.x + self.Gamma_u @ u + self.Gamma_w @ wv
+        if self.interaction:
+            self.x = self.x + self.Gamma_xi @ xv
         # k dt rather than a running sum: no drift of the clock that delta_A is read at.
         self._steps += 1
         self.t = self._steps * self.dt
@@ -337,14 +364,16 @@ class LinearPlant:
         if self._last_delta is not None and np.array_equal(delta, self._last_delta):
             return
         if not np.any(delta):
-            self.Phi, self.Gamma_u, self.Gamma_w = self._nominal
+            self.Phi, self.Gamma_u, self.Gamma_w, self.Gamma_xi = self._nominal
         else:
-            n, q = self.n, self.q
+            n, q, m = self.n, self.q, self.m
             self._block[:n, :n] = (self.A + delta) * self.dt
             expo = expm_taylor(self._block)
             self.Phi = expo[:n, :n].copy()
             self.Gamma_u = expo[:n, n:n + q].copy()
-            self.Gamma_w = expo[:n, n + q:].copy()
+            self.Gamma_w = expo[:n, n + q:n + q + m].copy()
+            if self.interaction:
+                self.Gamma_xi = expo[:n, n + q + m:].copy()
         self._last_delta = delta
 
     def output(self) -> np.ndarray:

@@ -15,6 +15,8 @@ import numpy as np
 
 STATE_GROUPS = ('x', 'x_hat', 'h', 'r')
 INPUT_GROUPS = ('u_cmd', 'u', 'f_true', 'f_hat')
+#: Groups of size n that not every telemetry vector has (older bags): NaN when missing.
+OPTIONAL_STATE_GROUPS = ('xi_phys',)
 
 
 @dataclass
@@ -43,6 +45,12 @@ class Trace:
     used_stamp : list of dict
         Per agent, ``{j: ndarray (K,)}``: stamp of the sample of in-neighbour j in use at
         each tick (NaN when j was not an in-neighbour or nothing had arrived yet).
+    coupling : ndarray, shape (N, K), optional
+        Neighbour-term weight in force (seed 004: ``d_i(t)`` of Eq. (21) or ``g`` of
+        Eq. (12), 0 for the decentralised baseline; 1 for seed 000); None if not given.
+    xi_phys : ndarray, shape (N, K, n), optional
+        Interaction term of seed 004, Eq. (1), applied to the plant over each period
+        (zeros without interaction); None if not given.
     links : dict
         ``'j->i'`` to the receiver's link statistics (``core.channel.LinkStats.as_dict``).
     switches : list of tuple
@@ -66,6 +74,8 @@ class Trace:
     f_hat: np.ndarray
     mode: np.ndarray
     used_stamp: list
+    coupling: np.ndarray | None = None
+    xi_phys: np.ndarray | None = None
     links: dict = field(default_factory=dict)
     switches: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)
@@ -107,10 +117,12 @@ class TraceBuilder:
         self.n, self.q, self.dt, self.n_ticks = n, q, float(dt), int(n_ticks)
         shape_n = (len(self.agent_ids), self.n_ticks, n)
         shape_q = (len(self.agent_ids), self.n_ticks, q)
-        self._arrays = {g: np.full(shape_n, np.nan) for g in ('x', 'x_hat', 'h')}
+        self._arrays = {g: np.full(shape_n, np.nan)
+                        for g in ('x', 'x_hat', 'h') + OPTIONAL_STATE_GROUPS}
         self._arrays.update({g: np.full(shape_q, np.nan) for g in INPUT_GROUPS})
         self._r = np.full((self.n_ticks, n), np.nan)
         self._mode = np.zeros((len(self.agent_ids), self.n_ticks), dtype=int)
+        self._coupling = np.full((len(self.agent_ids), self.n_ticks), np.nan)
         self._used = [{} for _ in self.agent_ids]
         self._index_cache: dict[tuple, dict] = {}
 
@@ -136,9 +148,11 @@ class TraceBuilder:
         tick = int(round(values[index['tick'][0]]))
         if not 0 <= tick < self.n_ticks:
             return False
-        for group in ('x', 'x_hat', 'h') + INPUT_GROUPS:
+        for group in ('x', 'x_hat', 'h') + OPTIONAL_STATE_GROUPS + INPUT_GROUPS:
             if group in index:
                 self._arrays[group][row, tick] = values[index[group]]
+        if 'coupling' in index:
+            self._coupling[row, tick] = values[index['coupling'][0]]
         if 'r' in index:
             self._r[tick] = values[index['r']]
         if 'mode' in index:
@@ -156,6 +170,6 @@ class TraceBuilder:
         return Trace(
             name=self.name, dt=self.dt, agent_ids=self.agent_ids,
             t=np.arange(self.n_ticks) * self.dt,
-            r=self._r, mode=self._mode, used_stamp=self._used,
+            r=self._r, mode=self._mode, used_stamp=self._used, coupling=self._coupling,
             links=dict(links or {}), switches=list(switches or []), meta=dict(meta or {}),
             **self._arrays)

@@ -22,6 +22,7 @@ import math
 import numbers
 from pathlib import Path
 from typing import Any, Mapping, Sequence
+import warnings
 
 from ft_formation.core import switching
 from ft_formation.core.channel import (BernoulliLoss, ConstantDelay, FunctionDelay,
@@ -31,9 +32,11 @@ from ft_formation.core.controller import feasibility_residual
 from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
 from ft_formation.core.faults import fault_from_spec
+from ft_formation.core.ftc import closed_loop_report, SEED004_KINDS
 from ft_formation.core.gains import check_gains, design_default_gains
-from ft_formation.core.gains_file import read_gains
+from ft_formation.core.gains_file import read_gains, read_seed004_gains
 from ft_formation.core.graph import Graph
+from ft_formation.core.interaction import bound_report, SinCoupling
 from ft_formation.core.observer import make_observer
 import numpy as np
 import yaml
@@ -52,7 +55,12 @@ DELAY_BOUND_SLACK = 1e-9
 UNCERTAINTY_SLACK = 1e-9
 
 _TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
-             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'design')
+             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'design',
+             'interaction')
+#: Controller kinds (``controller.type``): seed 000's Eq. (7) and seed 004's laws.
+CONTROLLER_KINDS = ('seed000',) + SEED004_KINDS
+#: Random samples per amplitude of the Assumption 2.2 check (``interaction.bound``).
+INTERACTION_CHECK_SAMPLES = 500
 _RESERVED = ('t', 'i', 'N', 'pi', 'e')
 
 
@@ -264,40 +272,57 @@ class ObserverConfig:
         A kind accepted by ``ft_formation.core.observer.make_observer`` (``'eso'``,
         ``'none'``, ...).
     params : dict
-        Keyword parameters for ``make_observer`` (e.g. ``fault_noise``).
+        Keyword parameters for ``make_observer`` (e.g. ``fault_noise``); with
+        ``observer.file`` they hold the file's ``H`` and ``J1`` and ``design: given``.
     compensate : bool
         Subtract the fault estimate ``f_hat`` from the command.
+    gains_file : dict or None
+        For ``observer.file``: ``file`` (the resolved path) and the file's ``meta``.
 
     """
 
     kind: str
     params: dict
     compensate: bool
+    gains_file: dict | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class ControllerConfig:
     """
-    Controller of seed 000, Eq. (7), with checked gains.
+    Controller of seed 000, Eq. (7), or of seed 004, Eqs. (12) / (21)-(22), checked gains.
 
     Attributes
     ----------
     kind : str
-        ``'seed000'``.
+        ``'seed000'`` or one of ``ft_formation.core.ftc.SEED004_KINDS``.
     K1, K2 : list of numpy.ndarray
-        One ``(q, n)`` tracking and consensus gain per mode (read-only).
+        One ``(q, n)`` tracking and consensus gain per mode (read-only); empty for seed
+        004.
     gains_source : str
         ``'scenario'`` (given in the file), ``'file'`` (``controller.gains.file``) or
         ``'default_design'``.
     check : dict
-        Report of ``ft_formation.core.gains.check_gains`` (plus the vertices used under
-        ``'effectiveness_vertices'``).
+        Seed 000: report of ``ft_formation.core.gains.check_gains`` (plus the vertices
+        used under ``'effectiveness_vertices'``). Seed 004: the closed-loop eigenvalues
+        per mode, ``ft_formation.core.ftc.closed_loop_report`` (a loop that is not
+        Hurwitz is warned about, not an error: the paper's printed gains must run).
     fault_on_feedforward : bool
         True: the actuator fault also scales ``psi``; False: seed 000, Eq. (7) literally
         (``psi`` bypasses the fault).
     gains_file : dict or None
         For ``gains_source == 'file'``: ``file`` (the resolved path) and the file's
-        ``scenario``, ``method`` and ``design`` records; None otherwise.
+        ``scenario``, ``method`` and ``design`` records (seed 004: its ``meta``); None
+        otherwise.
+    Kx, Kc, Xi : numpy.ndarray or None
+        Seed 004: ``(m, n)`` state feedback, ``(m, p)`` coupling gain (``K_g`` of Eq. (12)
+        or ``L_d`` of Eq. (21); None for the decentralised baseline) and ``(p, p)``
+        ``Xi_d`` of Eq. (22) (adaptive only).
+    g : float
+        Seed 004, Eq. (12): the coupling weight (constant law only; 0 otherwise).
+    tau, d0 : tuple of float
+        Seed 004, Eq. (22): per agent ``tau_i`` and ``d_i(0)`` (adaptive only; empty
+        otherwise).
 
     """
 
@@ -308,6 +333,17 @@ class ControllerConfig:
     check: dict
     fault_on_feedforward: bool
     gains_file: dict | None = None
+    Kx: np.ndarray | None = None
+    Kc: np.ndarray | None = None
+    Xi: np.ndarray | None = None
+    g: float = 0.0
+    tau: tuple = ()
+    d0: tuple = ()
+
+    @property
+    def is_seed004(self) -> bool:
+        """Return whether this is one of seed 004's controllers."""
+        return self.kind in SEED004_KINDS
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,6 +360,13 @@ class Scenario:
     ``agents.model.uncertainty``. A violation is reported, not an error (seed 000's own
     Example 3 violates its bound). ``design`` is the top-level ``design`` mapping, the
     parameters of ``ft-formation design`` (validated by that tool), ``{}`` when absent.
+
+    ``interaction`` is seed 004's physical interaction term (``core/interaction.py``,
+    e.g. :class:`~ft_formation.core.interaction.SinCoupling`: ``terms(X)`` gives every
+    ``xi_i`` from the ``(N, n)`` true states, ``ete()`` the bound ``E^T E`` of
+    Assumption 2.2), None without one; ``interaction_report`` is the numerical check of
+    that bound (:func:`ft_formation.core.interaction.bound_report`), reported, not an
+    error.
     """
 
     name: str
@@ -349,6 +392,8 @@ class Scenario:
     raw: dict = field(repr=False)
     uncertainty_report: dict | None = None
     design: dict = field(default_factory=dict)
+    interaction: Any = None
+    interaction_report: dict | None = None
 
     def laplacians(self) -> list[np.ndarray]:
         """Return the Laplacian of every mode, in mode order."""
@@ -597,7 +642,14 @@ def _check_finite_matrix(fn: TimeMatrix, grid: np.ndarray, key: str) -> None:
 
 
 # ------------------------------------------------------------------------ sections
-def _read_agents(data: Any, key: str) -> tuple[int, AgentModel, np.ndarray, Any]:
+def _read_agents(data: Any, key: str, full_rank_B: bool = True
+                 ) -> tuple[int, AgentModel, np.ndarray, Any]:
+    """
+    Read ``agents``; ``full_rank_B`` requires seed 000's Assumption A2.
+
+    Seed 004 needs only its matching condition rank(B, F) = rank(B) (Assumption 2.1(2),
+    checked by the UIO): its Case 1 has rank B = 3 < m = 4 (notes 5.1.6).
+    """
     sec = _mapping(data, key, ('count', 'model', 'initial_states', 'disturbance'),
                    ('count', 'model', 'initial_states'))
     n_agents = _int(sec['count'], _key(key, 'count'), lo=1)
@@ -609,7 +661,7 @@ def _read_agents(data: Any, key: str) -> tuple[int, AgentModel, np.ndarray, Any]
     if A.shape != (n, n):
         raise ConfigError(_key(mkey, 'A'), f'A must be square, got {A.shape[0]}x{A.shape[1]}')
     B = _matrix(model['B'], _key(mkey, 'B'), rows=n, symbol='B (n x q, n from A)')
-    if np.linalg.matrix_rank(B) < B.shape[1]:
+    if full_rank_B and np.linalg.matrix_rank(B) < B.shape[1]:
         raise ConfigError(_key(mkey, 'B'), 'B must have full column rank (seed 000, '
                           'Assumption A2)')
     C = (_matrix(model['C'], _key(mkey, 'C'), rows=n, symbol='C (n x nw)')
@@ -770,7 +822,14 @@ def _agent_constants(variables: Any, key: str, n_agents: int) -> list[dict[str, 
 
 
 def _read_formation(data: Any, key: str, model: AgentModel, n_agents: int,
-                    grid: np.ndarray) -> tuple[list[VectorFunction], VectorFunction]:
+                    grid: np.ndarray, regulate: bool = False
+                    ) -> tuple[list[VectorFunction], VectorFunction]:
+    """
+    Read ``formation``; ``regulate`` (seed 004) requires zero offsets and reference.
+
+    Seed 004's controllers regulate every agent to the origin (no formation, no leader):
+    a nonzero ``h_i`` or ``r`` would be silently ignored, so it is an error instead.
+    """
     sec = _mapping(data, key, ('variables', 'offsets', 'reference', 'feasibility_tolerance'),
                    ('offsets', 'reference'))
     consts = _agent_constants(sec.get('variables'), _key(key, 'variables'), n_agents)
@@ -784,6 +843,17 @@ def _read_formation(data: Any, key: str, model: AgentModel, n_agents: int,
     _check_finite_on(reference, grid, rkey, 'reference')
     for i, h in enumerate(offsets):
         _check_finite_on(h, grid, okey, f'offset of agent {i + 1}')
+    if regulate:
+        for t in grid:
+            if np.any(reference(float(t)) != 0.0):
+                raise ConfigError(rkey, f'must be 0 for seed 004 controllers (they regulate '
+                                  f'to the origin); nonzero at t={t:.2f} s')
+            for i, h in enumerate(offsets):
+                if np.any(h(float(t)) != 0.0):
+                    raise ConfigError(okey, f'must be 0 for seed 004 controllers (they '
+                                      f'regulate to the origin); agent {i + 1} nonzero at '
+                                      f't={t:.2f} s')
+        return offsets, reference
     for t in grid:
         t = float(t)
         r, rd = reference(t), reference.derivative(t)
@@ -1130,7 +1200,30 @@ def _param_value(value: Any, key: str) -> Any:
     return _float(value, key)
 
 
-def _read_observer(data: Any, key: str, model: AgentModel, dt: float) -> ObserverConfig:
+def _resolve(rel: Any, key: str, base_dir: Path) -> Path:
+    """Return the path ``rel`` (a non-empty string) relative to ``base_dir``."""
+    rel = _str(rel, key)
+    if not rel.strip():
+        raise ConfigError(key, 'expected a file path, got an empty string')
+    path = Path(rel).expanduser()
+    return path if path.is_absolute() else base_dir / path
+
+
+def _read_seed004_file(value: Any, key: str, base_dir: Path) -> tuple[dict, dict]:
+    """Read a seed 004 gains file named at ``key``; return (gains, {'file', 'meta'})."""
+    path = _resolve(value, key, base_dir)
+    try:
+        gains, meta = read_seed004_gains(path)
+    except OSError as exc:
+        raise ConfigError(key, f'cannot read gains file {path}: '
+                          f'{exc.strerror or exc}') from None
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(key, f'gains file {path}: {exc}') from None
+    return gains, {'file': str(path), 'meta': meta}
+
+
+def _read_observer(data: Any, key: str, model: AgentModel, dt: float,
+                   base_dir: Path = Path('.')) -> ObserverConfig:
     if data is None:
         data = {'type': 'none'}
     if not isinstance(data, Mapping):
@@ -1141,16 +1234,36 @@ def _read_observer(data: Any, key: str, model: AgentModel, dt: float) -> Observe
     compensate = _bool(data.get('compensate', kind != 'none'), _key(key, 'compensate'))
     params = {}
     for name, value in data.items():
-        if name in ('type', 'compensate'):
+        if name in ('type', 'compensate', 'file'):
             continue
         if not isinstance(name, str):
             raise ConfigError(_key(key, str(name)), 'keys must be strings')
         params[name] = _param_value(value, _key(key, name))
+    gains_file = None
+    error_key = key
+    if 'file' in data:
+        # Seed 004 gains file (core/gains_file.py): the UIO's H and J1, design 'given'.
+        fkey = error_key = _key(key, 'file')
+        if kind != 'uio':
+            raise ConfigError(fkey, f"only for observer type 'uio', not {kind!r}")
+        for name in ('H', 'J1'):
+            if name in params:
+                raise ConfigError(_key(key, name), 'give H and J1 in observer.file or here, '
+                                  'not both')
+        if params.get('design', 'given') != 'given':
+            raise ConfigError(_key(key, 'design'), "must be 'given' (or absent) with "
+                              'observer.file')
+        gains, gains_file = _read_seed004_file(data['file'], fkey, base_dir)
+        missing = [name for name in ('H', 'J1') if name not in gains]
+        if missing:
+            raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {missing[0]} '
+                              '(the UIO needs H and J1)')
+        params.update(design='given', H=gains['H'].tolist(), J1=gains['J1'].tolist())
     try:
         make_observer(kind, model.A, model.B, model.Cy, dt, **params)
     except (GainError, ValueError, TypeError) as exc:
-        raise ConfigError(key, ' '.join(str(exc).split())) from None
-    return ObserverConfig(kind, params, compensate)
+        raise ConfigError(error_key, ' '.join(str(exc).split())) from None
+    return ObserverConfig(kind, params, compensate, gains_file)
 
 
 def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]:
@@ -1192,8 +1305,154 @@ def _read_gains_file(spec: Mapping, key: str, model: AgentModel, s: int,
     return K1s, K2s, {'file': str(path), **meta}
 
 
+def _read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int
+                      ) -> tuple[Any, dict | None]:
+    """
+    Read ``interaction`` (seed 004, Eq. (1) and Assumption 2.2); None when absent.
+
+    Returns the interaction object and its bound report
+    (:func:`ft_formation.core.interaction.bound_report`); a violated bound is warned
+    about, not an error (the paper's own Case 2 bound is not exact, notes 5.2.4).
+    """
+    if data is None:
+        return None, None
+    if not isinstance(data, Mapping) or 'type' not in data:
+        raise ConfigError(key, 'expected {type: sin_coupling, state, row, weights, bound}')
+    _str(data['type'], _key(key, 'type'), ('sin_coupling',))
+    sec = _mapping(data, key, ('type', 'state', 'row', 'weights', 'bound'),
+                   ('type', 'state', 'row', 'weights', 'bound'))
+    state = _int(sec['state'], _key(key, 'state'), lo=1, hi=n) - 1
+    row = _int(sec['row'], _key(key, 'row'), lo=1, hi=n) - 1
+    wkey = _key(key, 'weights')
+    weights = _matrix(sec['weights'], wkey, rows=n_agents, cols=n_agents,
+                      symbol=f'(N={n_agents} agents)')
+    if np.any(weights < 0.0):
+        i, j = np.argwhere(weights < 0.0)[0]
+        raise ConfigError(f'{wkey}[{i + 1}][{j + 1}]', 'line weights must be >= 0')
+    if np.any(np.diag(weights) != 0.0):
+        i = int(np.flatnonzero(np.diag(weights))[0])
+        raise ConfigError(f'{wkey}[{i + 1}][{i + 1}]', 'the diagonal must be 0 (no self-line)')
+    bkey = _key(key, 'bound')
+    bound = _mapping(sec['bound'], bkey, ('La', 'Ca'), ('La', 'Ca'))
+    La = _matrix(bound['La'], _key(bkey, 'La'), rows=n_agents, cols=n_agents,
+                 symbol=f'(N={n_agents} agents)')
+    Ca = _matrix(bound['Ca'], _key(bkey, 'Ca'), cols=n, symbol='Ca (r x n)')
+    interaction = SinCoupling(n, weights, state, row, La, Ca)
+    report = bound_report(interaction, seed=seed, samples=INTERACTION_CHECK_SAMPLES)
+    if not report['within_bound']:
+        warnings.warn(f'{key}: Assumption 2.2 (seed 004) fails numerically: '
+                      f'xi^T xi / x^T E^T E x reaches {report["max_ratio"]:.4g} > 1 '
+                      f'(reported in Scenario.interaction_report)', stacklevel=2)
+    return interaction, report
+
+
+def _float_per_agent(value: Any, key: str, n_agents: int, *, positive: bool
+                     ) -> tuple[float, ...]:
+    """Read one number or a list of ``n_agents`` numbers (> 0 if ``positive``)."""
+    bound = {'lo': 0.0, 'lo_open': True} if positive else {}
+    if isinstance(value, (list, tuple)):
+        items = _list(value, key, n_agents, 'numbers (one per agent)')
+        return tuple(_float(v, _key(key, k), **bound) for k, v in enumerate(items))
+    return (_float(value, key, **bound),) * n_agents
+
+
+_SEED004_GAINS = {'seed004_constant': ('Kx', 'Kg'), 'seed004_adaptive': ('Kx', 'Ld', 'Xi'),
+                  'seed004_decentralised': ('Kx',)}
+_SEED004_KEYS = {'seed004_constant': ('type', 'g', 'gains'),
+                 'seed004_adaptive': ('type', 'tau', 'd0', 'gains'),
+                 'seed004_decentralised': ('type', 'gains')}
+
+
+def _read_seed004_controller(sec: dict, key: str, kind: str, model: AgentModel,
+                             graphs: list[Graph], observer: ObserverConfig, n_agents: int,
+                             base_dir: Path) -> ControllerConfig:
+    """Read a seed 004 controller (Eq. (12), Eqs. (21)-(22) or ref. [15]'s baseline)."""
+    _mapping(sec, key, _SEED004_KEYS[kind], ('gains',))
+    if observer.kind != 'uio':
+        raise ConfigError('observer.type', f'controller {kind} needs the UIO of seed 004 '
+                          f'(observer.type: uio), got {observer.kind!r}')
+    for m, graph in enumerate(graphs):
+        adj = graph.adjacency
+        if not np.allclose(adj, adj.T, rtol=0.0, atol=1e-12):
+            i, j = np.argwhere(np.abs(adj - adj.T) > 1e-12)[0]
+            raise ConfigError(f'graphs.modes[{m + 1}]', f'seed 004 needs an undirected graph '
+                              f'(symmetric adjacency, Sec. II): a_{i + 1}{j + 1} = '
+                              f'{adj[i, j]:g} but a_{j + 1}{i + 1} = {adj[j, i]:g}')
+    gkey = _key(key, 'gains')
+    needed = _SEED004_GAINS[kind]
+    gains = sec['gains']
+    gains_file = None
+    if isinstance(gains, Mapping) and 'file' in gains:
+        spec = _mapping(gains, gkey, ('file',), ('file',))
+        fkey = _key(gkey, 'file')
+        values, gains_file = _read_seed004_file(spec['file'], fkey, base_dir)
+        for name in needed:
+            if name not in values:
+                raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {name} '
+                                  f'(needed by {kind})')
+        raw = {name: values[name].tolist() for name in needed}
+        where = {name: fkey for name in needed}
+        source = 'file'
+    else:
+        spec = _mapping(gains, gkey, needed + ('file',), needed)
+        raw = {name: spec[name] for name in needed}
+        where = {name: _key(gkey, name) for name in needed}
+        source = 'scenario'
+    m_in, n, p = model.q, model.n, model.p
+    shapes = {'Kx': (m_in, n, 'm x n'), 'Kg': (m_in, p, 'm x p'), 'Ld': (m_in, p, 'm x p'),
+              'Xi': (p, p, 'p x p')}
+    mats = {}
+    for name in needed:
+        rows, cols, sym = shapes[name]
+        try:
+            mats[name] = _matrix(raw[name], where[name], rows=rows, cols=cols,
+                                 symbol=f'{name} ({sym})')
+        except ConfigError as exc:
+            if where[name] == _key(gkey, name):
+                raise
+            raise ConfigError(where[name], f'{name}: {exc.message}') from None
+    g, tau, d0 = 0.0, (), ()
+    weights: Any = 1.0
+    if kind == 'seed004_constant':
+        g = _float(sec.get('g', 1.0), _key(key, 'g'), lo=0.0, lo_open=True)
+        weights = g
+    elif kind == 'seed004_adaptive':
+        tau = _float_per_agent(sec.get('tau', 1.0), _key(key, 'tau'), n_agents, positive=True)
+        d0 = _float_per_agent(sec.get('d0', 1.0), _key(key, 'd0'), n_agents, positive=False)
+        weights = np.array(d0)
+    kc = mats.get('Kg', mats.get('Ld'))
+    # Gains are never trusted (DESIGN.md): the delay-free closed loop of Eq. (14) / (24)
+    # per mode, reported; not Hurwitz is a warning, since the printed gains must run.
+    report = closed_loop_report(model.A, model.B, model.Cy, mats['Kx'],
+                                [g_.laplacian() for g_ in graphs], kc, weights)
+    report['coupling_weights'] = np.broadcast_to(np.asarray(weights, float),
+                                                 (n_agents,)).tolist()
+    if not report['hurwitz']:
+        worst = max(mo['max_real'] for mo in report['modes'])
+        warnings.warn(f'{key}: the closed loop of {kind} is not Hurwitz (largest real part '
+                      f'{worst:.4g}; delay-free, x_hat = x, no interaction)', stacklevel=2)
+    return ControllerConfig(
+        kind, [], [], source, report, True, gains_file,
+        Kx=_frozen(mats['Kx']), Kc=None if kc is None else _frozen(kc),
+        Xi=_frozen(mats['Xi']) if 'Xi' in mats else None, g=g, tau=tau, d0=d0)
+
+
+def _controller_kind(data: Any, key: str) -> str:
+    """Return ``controller.type`` (validated), read before the rest of the scenario."""
+    if data is None:
+        return 'seed000'
+    if not isinstance(data, Mapping):
+        raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
+    return _str(data.get('type', 'seed000'), _key(key, 'type'), CONTROLLER_KINDS)
+
+
 def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph],
-                     vertices: list, base_dir: Path = Path('.')) -> ControllerConfig:
+                     vertices: list, base_dir: Path = Path('.'),
+                     observer: ObserverConfig | None = None) -> ControllerConfig:
+    kind = _controller_kind(data, key)
+    if kind in SEED004_KINDS:
+        return _read_seed004_controller(dict(data), key, kind, model, graphs, observer,
+                                        len(graphs[0].adjacency), base_dir)
     sec = _mapping(data if data is not None else {}, key,
                    ('type', 'fault_on_feedforward', 'gains'))
     kind = _str(sec.get('type', 'seed000'), _key(key, 'type'), ('seed000',))
@@ -1311,7 +1570,9 @@ def _build(data: Any, file: str | None) -> Scenario:
     rate = _float(top['rate'], 'rate', lo=0.0, lo_open=True)
     dt = 1.0 / rate
     seed = _int(top.get('seed', 0), 'seed', lo=0)
-    n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents')
+    seed004 = _controller_kind(top.get('controller'), 'controller') in SEED004_KINDS
+    n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents',
+                                                  full_rank_B=not seed004)
     run_grid = _grid(duration, dt)
     if model.delta_A is not None:
         _check_finite_matrix(model.delta_A, run_grid, 'agents.model.delta_A')
@@ -1331,21 +1592,24 @@ def _build(data: Any, file: str | None) -> Scenario:
         for i, w in enumerate(disturbance):
             _check_finite_on(w, check_grid, dkey, f'disturbance of agent {i + 1}')
     offsets, reference = _read_formation(top['formation'], 'formation', model, n_agents,
-                                         check_grid)
+                                         check_grid, regulate=seed004)
     graphs = _read_graphs(top['graphs'], 'graphs', n_agents)
     law, initial_mode = _read_switching(top.get('switching'), 'switching', len(graphs))
     link = _read_links(top.get('links'), 'links', duration, dt)
     faults, built = _read_faults(top.get('faults'), 'faults', n_agents, model.q, seed,
                                  check_grid)
-    observer = _read_observer(top.get('observer'), 'observer', model, dt)
-    vertices = _effectiveness_vertices(built, n_agents, model.q, check_grid)
     base_dir = Path(file).parent if file else Path('.')
+    observer = _read_observer(top.get('observer'), 'observer', model, dt, base_dir)
+    vertices = _effectiveness_vertices(built, n_agents, model.q, check_grid)
     controller = _read_controller(top.get('controller'), 'controller', model, graphs,
-                                  vertices, base_dir)
+                                  vertices, base_dir, observer)
+    interaction, interaction_rep = _read_interaction(top.get('interaction'), 'interaction',
+                                                     n_agents, model.n, seed)
     return Scenario(
         name=name, file=str(file) if file else '', description=description,
         duration=duration, rate=rate, dt=dt, seed=seed, n_agents=n_agents, model=model,
         x0=x0, offsets=offsets, reference=reference, disturbance=disturbance,
         graphs=graphs, switching=law, initial_mode=initial_mode, link=link, faults=faults,
         observer=observer, controller=controller, raw=dict(data),
-        uncertainty_report=unc_report, design=copy.deepcopy(dict(design)))
+        uncertainty_report=unc_report, design=copy.deepcopy(dict(design)),
+        interaction=interaction, interaction_report=interaction_rep)

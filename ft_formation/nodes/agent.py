@@ -4,8 +4,19 @@ ROS 2 node of one agent: ``ros2 run ft_formation agent --ros-args -p agent_id:=3
 The node is a thin shell: it turns messages into calls of
 :class:`ft_formation.core.agent.AgentCore` (the object the offline engine steps too) and
 its results into messages. Every received message is validated against
-``msg_schemas/agent_output.yaml``; whatever fails is dropped and counted on
-``/diagnostics``, and the node keeps running.
+``msg_schemas/agent_output.yaml`` (and ``physics_state.yaml``); whatever fails is dropped
+and counted on ``/diagnostics``, and the node keeps running.
+
+With a scenario ``interaction`` (seed 004, Eq. (1)) the node also publishes its TRUE
+plant state after every step on ``/agent_<i>/physics_state`` and subscribes to the
+agents it is physically coupled to: the simulated physics between processes
+(``core/interaction.py``, :class:`~ft_formation.core.interaction.PhysicsInbox`). Tick k
+never waits: it uses the newest state stamped <= t_k that has arrived (normally
+``x_j(t_k)``, published by j after its step k-1) and counts an older one as late
+(``physics.<j>.late`` on ``/diagnostics``). Waiting for the exact state (a lockstep)
+was tried and rejected: on a loaded machine every tick then needs one DDS hop between
+processes, the run falls behind real time until the wait limit, and it ends up both
+late and less close to the offline engine than without waiting.
 """
 
 from __future__ import annotations
@@ -38,7 +49,8 @@ class AgentNode(Node):
             raise ConfigError('agent_id', f'must be in 1..{self.scenario.n_agents}, got '
                               f'{self.agent_id}', file='--ros-args')
         self.core = AgentCore(self.scenario, self.agent_id - 1)
-        self._names_xi = [f'xi.{k}' for k in range(self.core.n)]
+        self._names_out = schemas.labels('agent_output', {'n_out': self.core.out_size})
+        self._names_x = schemas.labels('physics_state', {'n': self.core.n})
         self._n_ticks = int(round(self.scenario.duration / self.scenario.dt)) + 1
         self._modes: list[tuple[float, int]] = []
         self._fault_revision = -1
@@ -57,6 +69,16 @@ class AgentNode(Node):
                 self.create_subscription(
                     self._out_type, schemas.topic('agent_output', j),
                     lambda msg, j=j: self._on_output(j, msg), qos_for('agent_output'))
+        self._phys_type = message_class('physics_state')
+        self._pub_phys = None
+        if self.core.physics is not None:
+            self._pub_phys = self.create_publisher(
+                self._phys_type, schemas.topic('physics_state', self.agent_id),
+                qos_for('physics_state'))
+            for j in self.core.physics.sources:
+                self.create_subscription(
+                    self._phys_type, schemas.topic('physics_state', j + 1),
+                    lambda msg, j=j + 1: self._on_physics(j, msg), qos_for('physics_state'))
         self.create_subscription(message_class('fault_state'),
                                  schemas.topic('fault_state', self.agent_id),
                                  self._on_fault_state, qos_for('fault_state'))
@@ -105,12 +127,12 @@ class AgentNode(Node):
             self.diagnostics.drop('unknown_sender', f'frame_id {msg.header.frame_id!r} on '
                                   f'the topic of agent {sender}')
             return
-        n = self.core.n
+        n = self.core.out_size
         if len(msg.position) != n or len(msg.name) != n:
             self.diagnostics.drop('wrong_length', f'agent {sender}: {len(msg.position)} '
                                   f'values, {len(msg.name)} names, expected {n}')
             return
-        if list(msg.name) != self._names_xi:
+        if list(msg.name) != self._names_out:
             self.diagnostics.drop('malformed', f'agent {sender}: labels {list(msg.name)}')
             return
         values = np.asarray(msg.position, dtype=float)
@@ -131,6 +153,37 @@ class AgentNode(Node):
             return
         seq = int(round(stamp / self.scenario.dt))
         self.core.receive(sender - 1, seq * self.scenario.dt, seq, values)
+
+    def _on_physics(self, sender: int, msg) -> None:
+        """Validate a coupled agent's true state (msg_schemas/physics_state.yaml)."""
+        if msg.header.frame_id != f'agent_{sender}':
+            self.diagnostics.drop('physics.unknown_sender', f'frame_id '
+                                  f'{msg.header.frame_id!r} on the physics topic of agent '
+                                  f'{sender}')
+            return
+        n = self.core.n
+        if len(msg.position) != n or len(msg.name) != n:
+            self.diagnostics.drop('physics.wrong_length', f'agent {sender}: '
+                                  f'{len(msg.position)} values, {len(msg.name)} names, '
+                                  f'expected {n}')
+            return
+        if list(msg.name) != self._names_x:
+            self.diagnostics.drop('physics.malformed', f'agent {sender}: labels '
+                                  f'{list(msg.name)}')
+            return
+        values = np.asarray(msg.position, dtype=float)
+        if not np.all(np.isfinite(values)):
+            self.diagnostics.drop('physics.non_finite', f'agent {sender}')
+            return
+        t_now = self.clock.t()
+        if t_now is None:
+            return
+        stamp = stamp_to_seconds(msg.header.stamp) - self.clock.start_time
+        if stamp > t_now + FUTURE_TOLERANCE or not math.isfinite(stamp):
+            self.diagnostics.drop('physics.malformed', f'agent {sender}: stamp {stamp:.3f} s '
+                                  f'is ahead of the clock ({t_now:.3f} s)')
+            return
+        self.core.offer_state(sender - 1, stamp, values)
 
     # ----------------------------------------------------------------- step
     def _mode_at(self, t: float) -> int:
@@ -159,10 +212,18 @@ class AgentNode(Node):
 
     def _publish(self, result) -> None:
         stamp = self.clock.start_time + result.t
+        if self._pub_phys is not None and result.state_after is not None:
+            # First: a coupled agent needs x_i(t_k+1) at its next tick.
+            phys = self._phys_type()
+            seconds_to_stamp(stamp + self.scenario.dt, phys.header.stamp)
+            phys.header.frame_id = f'agent_{self.agent_id}'
+            phys.name = self._names_x
+            phys.position = [float(v) for v in result.state_after]
+            self._pub_phys.publish(phys)
         out = self._out_type()
         seconds_to_stamp(stamp, out.header.stamp)
         out.header.frame_id = f'agent_{self.agent_id}'
-        out.name = self._names_xi
+        out.name = self._names_out
         out.position = [float(v) for v in result.output]
         self._pub_out.publish(out)
         tel = self._tel_type()
@@ -181,6 +242,10 @@ class AgentNode(Node):
             for key, value in stats.items():
                 if isinstance(value, (int, float)) or value is None:
                     values[f'link.{j + 1}.{key}'] = value
+        if self.core.physics is not None:
+            for j, stats in self.core.physics.stats.items():
+                for key, value in stats.items():
+                    values[f'physics.{j + 1}.{key}'] = value
         return values
 
     def close(self) -> None:
