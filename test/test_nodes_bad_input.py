@@ -177,3 +177,59 @@ def test_live_fault_command_from_the_cli(ros_node, tmp_path):
         assert proc.returncode == 0, proc.stderr
         assert _spin_until(executor, lambda: len(states) >= 2, 10)
         assert states[-1]['faults'][-1]['value'] == pytest.approx(0.25)
+
+
+def test_agent_drops_and_counts_bad_physics_messages(ros_node, tmp_path):
+    """A seed 004 agent validates /agent_<j>/physics_state like neighbour samples."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    topo = node.create_publisher(String, '/formation/topology', qos_for('topology'))
+    topo.publish(String(data=json.dumps({
+        'sender': 'topology_manager', 'start_time': time.time() + 1.0, 'mode': 1,
+        'since': 0.0, 'name': 'complete_K3', 'switch_index': 0,
+        'adjacency': [[0, 1, 1], [1, 0, 1], [1, 1, 0]]})))
+    counters = {}
+
+    def on_diag(msg):
+        for status in msg.status:
+            if status.hardware_id == 'agent_1':
+                counters.update({kv.key: kv.value for kv in status.values})
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    telemetry = []
+    node.create_subscription(JointState, '/agent_1/telemetry',
+                             lambda m: telemetry.append(m), qos_for('agent_telemetry'))
+    bad = node.create_publisher(JointState, '/agent_2/physics_state', qos_for('physics_state'))
+    scenario = REPO / 'params' / 'seed004_case2_printed.yaml'
+    with ProcessGroup() as group:
+        agent = _start(group, 'agent', ['-p', f'scenario:={scenario}', '-p', 'agent_id:=1'],
+                       env, tmp_path)
+        assert _spin_until(executor, lambda: bad.get_subscription_count() > 0, 30)
+        assert _spin_until(executor, lambda: len(telemetry) > 5, 20)
+
+        def state(frame='agent_2', values=(0.0, 0.0, 0.0, 0.0), stamp=None, names=None):
+            msg = JointState()
+            now = time.time() if stamp is None else stamp
+            msg.header.stamp.sec = int(now)
+            msg.header.stamp.nanosec = int((now % 1) * 1e9)
+            msg.header.frame_id = frame
+            msg.position = [float(v) for v in values]
+            msg.name = names or [f'x.{k}' for k in range(len(values))]
+            return msg
+        for msg in (state(frame='agent_3'), state(values=(0.0, 1.0)),
+                    state(values=(0.0, math.nan, 0.0, 0.0)), state(stamp=time.time() + 30.0),
+                    state(names=['a', 'b', 'c', 'd']), state(values=(math.inf,) * 4)):
+            bad.publish(msg)
+        wanted = {'dropped.physics.unknown_sender': 1, 'dropped.physics.wrong_length': 1,
+                  'dropped.physics.non_finite': 2, 'dropped.physics.malformed': 2}
+
+        def all_counted():
+            return all(int(counters.get(k, 0)) >= v for k, v in wanted.items())
+        assert _spin_until(executor, all_counted, 15), counters
+        before = len(telemetry)
+        assert _spin_until(executor, lambda: len(telemetry) > before + 20, 10)
+        assert agent.poll() is None, 'the agent died on bad physics input'
+        # agents 2 and 3 are not running: agent 1 keeps using their initial states (late)
+        assert int(counters.get('physics.2.late', 0)) > 0, counters

@@ -12,6 +12,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
+CASE2 = REPO / 'params' / 'seed004_case2_printed.yaml'
 
 
 def test_every_schema_file_is_known_and_complete():
@@ -34,6 +35,44 @@ def test_telemetry_labels_match_schema_groups():
     expected = [g for g in schemas.load_schema('agent_telemetry')['labels'] if g != 'used_stamp']
     assert list(dict.fromkeys(groups)) == expected
     assert len(result.telemetry_names) == len(result.telemetry_values)
+
+
+def test_seed004_telemetry_output_and_physics_labels_match_schemas():
+    """Seed 004 agents: telemetry groups as listed, output of p entries, physics of n."""
+    import warnings
+    from ft_formation.core.agent import AgentCore
+    from ft_formation.core.scenario import load_scenario
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        sc = load_scenario(CASE2)
+    agent = AgentCore(sc, 0)
+    result = agent.step()
+    groups = [label.split('.')[0] for label in result.telemetry_names]
+    expected = [g for g in schemas.load_schema('agent_telemetry')['labels'] if g != 'used_stamp']
+    assert list(dict.fromkeys(groups)) == expected
+    assert len(result.telemetry_names) == len(result.telemetry_values)
+    assert agent.out_size == sc.model.p == len(result.output)
+    assert schemas.labels('agent_output', {'n_out': agent.out_size}) == ['out.0', 'out.1']
+    assert schemas.load_schema('agent_output')['labels'] == {'out': 'n_out'}
+    assert 'n_out' in schemas.load_schema('agent_output')['sizes']
+    assert schemas.labels('physics_state', {'n': sc.model.n}) == [f'x.{k}' for k in range(4)]
+    assert len(result.state_after) == sc.model.n
+    seed000 = AgentCore(load_scenario(EXAMPLE1), 0)
+    assert seed000.out_size == seed000.n
+    phys = schemas.load_schema('physics_state')
+    assert phys['topic'] == '/agent_{id}/physics_state'
+    assert phys['type'] == 'sensor_msgs/msg/JointState'
+    assert (phys['qos']['reliability'], phys['qos']['history'], phys['qos']['depth']) == (
+        'reliable', 'keep_last', 10)
+    assert set(schemas.drop_reasons('physics_state')) == {
+        'unknown_sender', 'wrong_length', 'malformed', 'non_finite'}
+
+
+def test_recorder_records_the_physics_topic():
+    """The recorder subscribes to every schema topic, physics_state included."""
+    from ft_formation.nodes.recorder import schema_topics
+    topics = dict(schema_topics(3))
+    assert topics['/agent_3/physics_state'] == 'physics_state'
 
 
 @pytest.mark.ros

@@ -14,6 +14,16 @@ A gains file is YAML::
 A scenario references it with ``controller.gains: {file: PATH}`` (relative to the
 scenario file); the gains then go through the same check as any other gains before a
 node uses them.
+
+Seed 004's gains (Liu et al., IEEE TCNS 2018, Theorems 4.1 / 4.2) have a format of their
+own, :func:`write_seed004_gains` / :func:`read_seed004_gains`::
+
+    format: ft_formation/seed004-gains-v1
+    Kx: [[...]]       # any of Kx, Kg, Ld, Xi (controller) and H, J1 (UIO), lists of rows
+    meta: {...}       # free-form record (scenario, theorem, solver, margins)
+
+read by ``controller.gains: {file: PATH}`` of the ``seed004_*`` controllers and by the
+UIO's ``observer.file`` (``H``, ``J1``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,163 @@
+"""
+Integration: seed 004's Case 2 (printed gains) over ROS, one process per agent.
+
+One short run of ``scripts/run_formation.sh`` (real processes, real DDS, the recorder's
+MCAP bag) of ``params/seed004_case2_printed.yaml``: three machines coupled physically
+through ``/agent_<i>/physics_state`` (the sin interaction of Eq. (1)), the adaptive
+coupling d_i(t) of Eqs. (21)-(22), compared with the offline engine.
+"""
+
+import dataclasses
+from pathlib import Path
+import subprocess
+import warnings
+
+from ft_formation.launch_util import isolated_ros_env
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / 'params' / 'seed004_case2_printed.yaml'
+DURATION = 10.0
+#: Largest physics lag (ticks) searched when matching xi_phys to the recorded states.
+MAX_LAG = 40
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    from ft_formation.core.scenario import load_scenario
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')                # Assumption 2.2 report
+        return dataclasses.replace(load_scenario(SCENARIO), duration=DURATION)
+
+
+@pytest.fixture(scope='module')
+def ros_run(tmp_path_factory):
+    """Run Case 2 over ROS for DURATION s; return the output directory."""
+    out = tmp_path_factory.mktemp('seed004_case2')
+    proc = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
+         '--duration', str(DURATION), '--out', str(out), '--start-delay', '4'],
+        env=isolated_ros_env(), capture_output=True, text=True, timeout=240)
+    if proc.returncode != 0:
+        logs = ''.join(f'\n--- {p.name}\n' + p.read_text()[-1500:]
+                       for p in sorted((out / 'logs').glob('*.log')))
+        pytest.fail(f'run_formation.sh failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n'
+                    f'{proc.stderr[-3000:]}{logs}')
+    return out
+
+
+@pytest.fixture(scope='module')
+def ros_trace(ros_run, scenario):
+    from ft_formation.report.bag import trace_from_bag
+    n_ticks = int(round(scenario.duration / scenario.dt)) + 1
+    return trace_from_bag(ros_run / 'bag', scenario.name, range(1, scenario.n_agents + 1),
+                          scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
+
+
+@pytest.fixture(scope='module')
+def offline_trace(scenario):
+    from ft_formation.core.engine import simulate
+    return simulate(scenario)
+
+
+def _last_agent_diagnostics(bag):
+    """Return ``{agent id: {key: value}}`` of each agent's last /diagnostics status."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    out = {}
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([Path(bag)], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        for conn, _, raw in reader.messages(connections=conns):
+            for status in reader.deserialize(raw, conn.msgtype).status:
+                if str(status.hardware_id).startswith('agent_'):
+                    agent = int(str(status.hardware_id).split('_')[1])
+                    out[agent] = {kv.key: kv.value for kv in status.values}
+    return out
+
+
+def test_physics_state_topics_recorded(ros_run, scenario):
+    """Every agent published its true state after (nearly) every step, all recorded."""
+    from ft_formation.report.bag import topic_counts
+    counts = topic_counts(ros_run / 'bag')
+    ticks = int(round(scenario.duration / scenario.dt)) + 1
+    for i in range(1, scenario.n_agents + 1):
+        assert counts.get(f'/agent_{i}/physics_state', 0) >= 0.98 * ticks, counts
+
+
+def test_xi_phys_nonzero_and_from_the_recorded_true_states(ros_trace, scenario):
+    """
+    xi_phys_i(t_k) is the sin coupling of x_i(t_k) and the coupled x_j(t_k - lag_j dt).
+
+    Lag 0 is the normal case (x_j(t_k), published by j after its step k-1); a late
+    process makes an agent use an older state (counted as physics.<j>.late). Every
+    recorded tick must be explained exactly by some lags in 0..MAX_LAG.
+    """
+    inter = scenario.interaction
+    x, xi = ros_trace.x, ros_trace.xi_phys
+    assert np.nanmax(np.abs(xi)) > 1e-3
+    exact_share = []
+    for i in range(scenario.n_agents):
+        coupled = inter.coupled(i)
+        assert len(coupled) == 2
+        j1, j2 = coupled
+        matched = exact = total = 0
+        for k in range(x.shape[1]):
+            if not (np.all(np.isfinite(x[:, k])) and np.all(np.isfinite(xi[i, k]))):
+                continue
+            total += 1
+            lags = np.arange(0, min(MAX_LAG, k) + 1)
+            d_i = x[i, k, inter.state]
+            s1 = inter.weights[i, j1] * np.sin(d_i - x[j1, k - lags, inter.state])
+            s2 = inter.weights[i, j2] * np.sin(d_i - x[j2, k - lags, inter.state])
+            combos = s1[:, None] + s2[None, :]
+            hit = np.abs(combos - xi[i, k, inter.row]) < 1e-9
+            if np.any(np.isnan(combos)):
+                hit &= np.isfinite(combos)
+            matched += bool(hit.any())
+            exact += bool(hit[0, 0])
+            others = np.delete(xi[i, k], inter.row)
+            assert np.all(others == 0.0)
+        assert total >= 0.98 * x.shape[1]
+        assert matched == total, (i + 1, matched, total)
+        exact_share.append(exact / total)
+    assert min(exact_share) > 0.0, exact_share
+
+
+def test_adaptive_coupling_recorded_and_close_to_offline(ros_trace, offline_trace):
+    """d_i(t) is in the telemetry, moves away from d0 = 1, and follows the engine's."""
+    ros, off = ros_trace.coupling, offline_trace.coupling
+    assert np.mean(np.isfinite(ros)) >= 0.98
+    assert np.allclose(ros[:, 0], 1.0)
+    assert np.nanmax(np.abs(ros - 1.0)) > 1e-4
+    spread = np.nanmax(np.abs(off - 1.0))
+    assert np.nanmax(np.abs(ros - off)) <= 0.1 * spread + 1e-3
+
+
+def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
+    """Per-agent RMS state norm after 0.5 s within 10 % + 0.02 of the offline engine's."""
+    window = ros_trace.t > 0.5
+
+    def rms(trace):
+        return np.sqrt(np.nanmean(np.linalg.norm(trace.error[:, window], axis=2) ** 2,
+                                  axis=1))
+    ros, off = rms(ros_trace), rms(offline_trace)
+    assert np.all(np.abs(ros - off) <= 0.10 * off + 0.02), (ros, off)
+    fault = ros_trace.f_true[:, window]
+    assert np.nanmax(np.abs(fault - offline_trace.f_true[:, window])) < 1e-9
+
+
+def test_physics_counters_on_diagnostics(ros_run, scenario):
+    """Each agent counts its physics inputs; nothing was dropped."""
+    diags = _last_agent_diagnostics(ros_run / 'bag')
+    ticks = int(round(scenario.duration / scenario.dt)) + 1
+    for i in range(1, scenario.n_agents + 1):
+        values = diags[i]
+        for j in scenario.interaction.coupled(i - 1):
+            used = int(values[f'physics.{j + 1}.used'])
+            late = int(values[f'physics.{j + 1}.late'])
+            assert used >= 0.98 * ticks and 0 <= late <= used, values
+        assert not any(k.startswith('dropped.') for k in values), values
