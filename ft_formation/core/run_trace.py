@@ -47,10 +47,12 @@ class Trace:
         each tick (NaN when j was not an in-neighbour or nothing had arrived yet).
     coupling : ndarray, shape (N, K), optional
         Neighbour-term weight in force (seed 004: ``d_i(t)`` of Eq. (21) or ``g`` of
-        Eq. (12), 0 for the decentralised baseline; 1 for seed 000); None if not given.
+        Eq. (12), 0 for the decentralised baseline; 1 for seed 000); NaN where a tick
+        did not record it (e.g. a bag of an older version); None for a Trace built by
+        hand without it.
     xi_phys : ndarray, shape (N, K, n), optional
         Interaction term of seed 004, Eq. (1), applied to the plant over each period
-        (zeros without interaction); None if not given.
+        (zeros without interaction); NaN / None as ``coupling``.
     links : dict
         ``'j->i'`` to the receiver's link statistics (``core.channel.LinkStats.as_dict``).
     switches : list of tuple
