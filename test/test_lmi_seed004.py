@@ -91,3 +91,30 @@ def test_modal_equals_full():
 def test_bad_inputs(kw, text):
     with pytest.raises(ValueError, match=text):
         toy(**kw)
+
+
+def test_case2_theorem42_printed_refused_with_cause():
+    pb = s4.case2_printed('thm42')
+    found = kinds(pb)
+    assert 'LMI (25)' in found['A_not_hurwitz']['message']
+    # The solve itself takes minutes for LMI (25) (the CLI runs it); the proof suffices.
+    res = s4.design_constant_gain(pb, solve_if_proven=False)
+    assert not res.feasible and 'proven infeasible' in res.reason
+    assert 'A Hurwitz' in res.reason
+
+
+def test_theorem42_lmi_shape_and_lambda_column():
+    pb = s4.case2_printed('thm42')
+    rng = np.random.default_rng(3)
+    vals = s4._random_values(pb, rng)
+    lmi = s4.lmi_matrices(pb, vals)[0]
+    n, q, N, r = pb.n, pb.q, pb.N, pb.r
+    assert lmi[0] == 'LMI (25)'
+    assert lmi[1].shape[0] == (n * N + (n + q) * N + q * N + n * N + (n + q) * N + r * N
+                               + 2 * n * N + n * N + (n + q) * N + 2 * n * N)
+    # Omega_d1,10 = diag(lambda) (x) [Q_d0, alpha C^T L_d^T B^T]: zero for lambda_1 = 0.
+    start = lmi[1].shape[0] - 2 * n * N
+    assert np.allclose(lmi[1][:n, start:start + 2 * n], 0.0)
+    lam = np.linalg.eigvalsh(pb.laplacian)
+    np.testing.assert_allclose(lmi[1][n:2 * n, start + 2 * n:start + 3 * n],
+                               lam[1] * vals['Q0'])

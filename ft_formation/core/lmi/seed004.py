@@ -50,6 +50,14 @@ Readings of the garbled LMI (notes_004 Sec. 3.1), each also next to the code:
   (eps_1 + eps_2) E^T E``, ``Omega_d17 = I (x) [sqrt(2) Q_d0, K_x^T B^T,
   alpha lambda_2 C^T L_d^T B^T]`` (``-I_3nN``), ``Omega_d18 = I (x) Q_d0`` (``-I_nN``),
   ``Omega_d29 = I (x) [[K_x^T B^T, 0], [K_f^T B^T, 0]]`` (``-I``), ``Omega_d12 = 0``.
+* ``formulation='thm42'`` is the printed Theorem 4.2, LMI (25): as (31) but
+  ``Omega_d17 = I (x) [Q_d0, K_x^T B^T]`` (``-I_2nN``) and the extra column
+  ``Omega_d1,10 = diag(lambda_1..lambda_N) (x) [Q_d0, alpha C^T L_d^T B^T]`` (``-I_2nN``),
+  with ``lambda_i`` the eigenvalues of ``L`` placed as printed (in agent coordinates,
+  although they belong to the eigenbasis of ``L``; the notes flag this).
+* Both Young-bound forms (25) and (31) keep ``I (x) He(Q_d0 A)`` alone in the (1, 1)
+  block, so they need ``A`` Hurwitz (:func:`diagnose`); the verified route that replaces
+  them is :mod:`ft_formation.core.lmi.seed004_verified`.
 """
 
 from __future__ import annotations
@@ -72,7 +80,7 @@ _TOL = 1e-9
 #: Clarabel's chordal decomposition panics (Rust index error) on these block patterns;
 #: switched off. SCS is the fall-back.
 _SOLVERS = (('CLARABEL', {'chordal_decomposition_enable': False}), 'SCS')
-_FORMULATIONS = ('thm41', 'cor41')
+_FORMULATIONS = ('thm41', 'cor41', 'thm42')
 
 
 def _mat(value: Any, name: str, rows: int | None = None, cols: int | None = None
@@ -113,9 +121,10 @@ class Seed004Problem:
     Cxc0, Cecx, Cecf : array_like
         Performance rows ``(r, n)``, ``(r, n)``, ``(r, q)`` of Eq. (14).
     formulation : str
-        ``'thm41'`` (LMI (15) + (20)) or ``'cor41'`` (printed LMI (31)).
+        ``'thm41'`` (LMI (15) + (20)), ``'cor41'`` (printed LMI (31)) or ``'thm42'``
+        (printed LMI (25)).
     alpha : float
-        ``alpha`` of Corollary 4.1 (``'cor41'`` only).
+        ``alpha`` of Theorem 4.2 / Corollary 4.1 (``'cor41'``, ``'thm42'``).
     margin : float
         Strictness margin the solver sees (``LMI <= -margin I``).
     name : str
@@ -354,6 +363,20 @@ def _lmi_core(pb: Seed004Problem, v: dict, ops, lap: np.ndarray, ete: np.ndarray
         blocks[(0, 1)] = kron(I_N, ops.bmat([[W1, Q0 @ B @ kf]]))    # Omega_c12
         dims = [n * N, (n + q) * N, q * N, n * N, (n + q) * N, r * N]
         name = 'LMI (15)'
+    elif pb.formulation == 'thm42':
+        Kx, Ld = v['Kx'], v['Ld']
+        # Printed Theorem 4.2, LMI (25) (notes_004 Sec. 3.2).
+        lams = np.linalg.eigvalsh(pb.laplacian) if lap.shape[0] == pb.N else np.diag(lap)
+        blocks[(0, 0)] = kron(I_N, _he(Q0 @ A)) + (pb.eps1 + pb.eps2) * ete
+        blocks[(0, 6)] = kron(I_N, ops.bmat([[Q0, Kx.T @ B.T]]))      # Omega_d17
+        blocks[(0, 7)] = kron(I_N, Q0)                                  # Omega_d18
+        bk_t = ops.bmat([[Kx.T @ B.T, np.zeros((n, q))], [kf.T @ B.T, np.zeros((q, q))]])
+        blocks[(1, 8)] = kron(I_N, bk_t)                                # Omega_d29
+        blocks[(0, 9)] = kron(np.diag(lams),                            # Omega_d1,10
+                              ops.bmat([[Q0, pb.alpha * C.T @ Ld.T @ B.T]]))
+        dims = [n * N, (n + q) * N, q * N, n * N, (n + q) * N, r * N, 2 * n * N, n * N,
+                (n + q) * N, 2 * n * N]
+        name = 'LMI (25)'
     else:
         Kx, Ld = v['Kx'], v['Ld']
         # Printed Corollary 4.1, LMI (31): Young bounds remove -He(B K_x) from Omega_d11.
@@ -527,7 +550,8 @@ def diagnose_details(pb: Seed004Problem) -> list[dict]:
                             'message': 'observer: ' + ob['message']})
     except ValueError as exc:
         out.append({'kind': 'matching', 'message': str(exc)})
-    if pb.formulation == 'cor41':
+    if pb.formulation in ('cor41', 'thm42'):
+        lmi_no = '31' if pb.formulation == 'cor41' else '25'
         eig, vec = np.linalg.eig(pb.A)
         k = int(np.argmax(eig.real))
         if eig[k].real >= -_TOL:
@@ -539,9 +563,10 @@ def diagnose_details(pb: Seed004Problem) -> list[dict]:
                 'kind': 'A_not_hurwitz', 'eigenvalue': complex(eig[k]), 'v': va,
                 'Av_norm': float(np.linalg.norm(pb.A @ va - eig[k] * va)),
                 'quad_form_random_Q0': form,
-                'message': (f'the Young bounds of LMI (31) leave Omega_d11 = I (x) He(Q_d0 A) '
-                            f'+ PSD terms, whose Schur complement must be < 0: necessary '
-                            f'He(Q_d0 A) < 0, i.e. A Hurwitz; but A v = {_fmt(eig[k])} v for '
+                'message': (f'the Young bounds of LMI ({lmi_no}) leave Omega_d11 = I (x) '
+                            f'He(Q_d0 A) + PSD terms, whose Schur complement must be '
+                            f'< 0: necessary He(Q_d0 A) < 0, i.e. A Hurwitz; but A v = '
+                            f'{_fmt(eig[k])} v for '
                             f'v = {_vec(va)} (||A v - lambda v|| = '
                             f'{np.linalg.norm(pb.A @ va - eig[k] * va):.1e}), so v^T He(Q_d0 '
                             f'A) v = 2 Re(lambda) v^T Q_d0 v = {form:.1e} (random Q_d0) >= 0 for '
@@ -639,7 +664,11 @@ def _random_values(pb: Seed004Problem, rng) -> dict:
     return v
 
 
-def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS) -> Seed004Result:
+_PROOFS = ('CF_rank', 'unobservable_mode', 'A_not_hurwitz', 'equality_projection')
+
+
+def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: bool = True
+                         ) -> Seed004Result:
     """
     Solve seed 004, Theorem 4.1 (LMI (15) with (20)), or the printed (31), and certify.
 
@@ -649,6 +678,12 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS) -> Seed004Result:
         The problem.
     solvers : sequence
         cvxpy solvers for :func:`ft_formation.core.lmi.certificate.solve`.
+    solve_if_proven : bool
+        Run the solver even when :func:`diagnose_details` has already proved the LMI
+        infeasible (a necessary condition violated: ``CF_rank``, ``unobservable_mode``,
+        ``A_not_hurwitz``, ``equality_projection``). Default True (the printed
+        formulation is always *run*); False skips the solve, which takes minutes for
+        (25) / (31), and reports status ``'not solved: proven infeasible'``.
 
     Returns
     -------
@@ -658,7 +693,13 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS) -> Seed004Result:
 
     """
     n, m, p, q = pb.n, pb.m, pb.p, pb.q
-    diag = diagnose(pb)
+    details = diagnose_details(pb)
+    diag = [d['message'] for d in details]
+    if not solve_if_proven and any(d['kind'] in _PROOFS for d in details):
+        res = Seed004Result(False, diagnosis=diag, lambda2=pb.lambda2, Kf=pb.Kf)
+        cause = '; '.join(diag)
+        res.reason = f'{pb.formulation}: not solved: proven infeasible; cause: {cause}'
+        return res
     v = {'Q0': cp.Variable((n, n), symmetric=True, name='Q_c0'),
          'P1': cp.Variable((n, n), symmetric=True, name='P_c1'),
          'P2': cp.Variable((q, q), symmetric=True, name='P_c2'),
@@ -673,7 +714,8 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS) -> Seed004Result:
     else:
         v['Kx'], v['Ld'] = cp.Variable((m, n), name='K_x'), cp.Variable((m, p), name='L_d')
         objective = cp.Minimize(0)
-    modal = _modal_basis(pb) is not None    # exact decoupling (Lemma 2.1), faster
+    # Exact decoupling (Lemma 2.1), faster; (25) places diag(lambda) itself, so not there.
+    modal = pb.formulation != 'thm42' and _modal_basis(pb) is not None
     cons = []
     for name, mat, sense in lmi_matrices(pb, v, 'cvxpy', modal=modal):
         k = mat.shape[0]
@@ -793,7 +835,7 @@ def _case2_E() -> np.ndarray:
     return np.kron(root, ca)
 
 
-def case2_printed() -> Seed004Problem:
+def case2_printed(formulation: str = 'cor41') -> Seed004Problem:
     """
     Return Case 2 as printed (notes Sec. 5.2): 3-machine power system, Corollary 4.1.
 
@@ -801,17 +843,22 @@ def case2_printed() -> Seed004Problem:
     and ``[1 1 0.11 0]``; ``E^T E = sym(L_a)`` clipped to PSD ``(x) C_a^T C_a``;
     ``gamma_d = 0.1``, ``alpha = eps_1d = eps_2d = 1``.
 
+    Parameters
+    ----------
+    formulation : str
+        ``'cor41'`` (Corollary 4.1, LMI (31)) or ``'thm42'`` (Theorem 4.2, LMI (25)).
+
     Returns
     -------
     Seed004Problem
-        The printed problem (formulation ``'cor41'``).
+        The printed problem.
 
     """
     return Seed004Problem(A=_A2, B=_B2, C=_C2, F=_B2, laplacian=_L2, E=_case2_E(),
                           gamma=0.1, eps1=1.0, eps2=1.0, g=1.0, alpha=1.0,
                           Cxc0=np.array([[0.01, 0.1, 0.15, 1.0]]),
                           Cecx=np.array([[1.0, 1, 0.11, 0]]), Cecf=np.array([[0.1]]),
-                          formulation='cor41', name='case 2 printed')
+                          formulation=formulation, name=f'case 2 printed ({formulation})')
 
 
 def case2_corrected() -> Seed004Problem:
