@@ -181,11 +181,34 @@ def _load_with_design(path: str):
     return scenario
 
 
+def _design_method(path: str):
+    """Return ``design.method`` of a scenario file (None if absent or unreadable)."""
+    import yaml
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except (OSError, yaml.YAMLError):
+        return None          # the loader reports it with the right key
+    design = data.get('design') if isinstance(data, dict) else None
+    return design.get('method') if isinstance(design, dict) else None
+
+
 def cmd_design(args) -> int:
-    """Design seed 000 gains by its LMIs (Theorems 1-3), re-check and write them."""
+    """Design gains by a paper's LMIs (seed 000 Theorems 1-3, seed 004), re-check, write."""
     from ft_formation.core.gains_file import write_gains
     from ft_formation.core.lmi import seed000
     import numpy as np
+    method = _design_method(args.scenario)
+    if isinstance(method, str) and method.startswith('seed004'):
+        from ft_formation.core.lmi import seed004_scenario
+        if args.theorem or args.min_gamma or args.max_tau or args.gamma or args.tau_bar:
+            raise ConfigError('design', '--theorem, --min-gamma, --max-tau, --gamma and '
+                              '--tau-bar are seed 000 options', args.scenario)
+        try:
+            return seed004_scenario.run(args.scenario, args.out,
+                                        lambda line: print(line, flush=True))
+        except ConfigError as err:
+            raise (err if err.file else err.with_file(args.scenario)) from None
     scenario = _load_with_design(args.scenario)
     spec = dict(getattr(scenario, 'design', None) or {})
     overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
@@ -291,7 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('command', nargs='+')
     p.add_argument('--wait', type=float, default=5.0, help='seconds to wait for the injector')
     p.set_defaults(func=cmd_fault)
-    p = sub.add_parser('design', help='design seed 000 gains by its LMIs (Theorems 1-3)')
+    p = sub.add_parser('design', help='design gains by the LMIs of seed 000 (Theorems 1-3) '
+                                      'or seed 004 (design.method: seed004_*)')
     p.add_argument('scenario')
     p.add_argument('--out', help='gains file (default: design.out, else runs/<name>-gains.yaml)')
     p.add_argument('--theorem', type=int, choices=(1, 2, 3))

@@ -75,10 +75,15 @@ class SinCoupling:
         communication graph).
     state, row : int
         0-based index of the state inside ``sin`` and of the state row the term enters.
-    La : array_like
-        ``(N, N)`` of the bound ``E^T E = L_a (x) C_a^T C_a`` (Assumption 2.2, Remark 2.1).
-    Ca : array_like
-        ``(r, n)`` of the bound.
+    La : array_like or None
+        ``(N, N)`` of the bound ``E^T E = L_a (x) C_a^T C_a`` (Assumption 2.2, Remark 2.1);
+        None with ``bound='cauchy_schwarz'``.
+    Ca : array_like or None
+        ``(r, n)`` of the bound; None with ``bound='cauchy_schwarz'``.
+    bound : str
+        ``'printed'`` (``L_a``, ``C_a`` as given) or ``'cauchy_schwarz'``: the bound
+        that provably holds for this term (:meth:`ete`), our departure for designs that
+        must rely on Assumption 2.2.
 
     Raises
     ------
@@ -89,8 +94,9 @@ class SinCoupling:
 
     kind = 'sin_coupling'
 
-    def __init__(self, n: int, weights: ArrayLike, state: int, row: int, La: ArrayLike,
-                 Ca: ArrayLike):
+    def __init__(self, n: int, weights: ArrayLike, state: int, row: int,
+                 La: ArrayLike | None = None, Ca: ArrayLike | None = None,
+                 bound: str = 'printed'):
         """Validate and set up; parameters are on the class."""
         self.n = int(n)
         self.weights = as_matrix(weights, 'weights')
@@ -105,8 +111,25 @@ class SinCoupling:
             if not 0 <= int(value) < self.n:
                 raise ValueError(f'{name} must be in 1..{self.n}, got {int(value) + 1}')
         self.state, self.row = int(state), int(row)
-        self.La = as_matrix(La, 'La', rows=self.N, cols=self.N)
-        self.Ca = as_matrix(Ca, 'Ca', cols=self.n)
+        if bound not in ('printed', 'cauchy_schwarz'):
+            raise ValueError(f"bound must be 'printed' or 'cauchy_schwarz', got {bound!r}")
+        self.bound = bound
+        if bound == 'printed':
+            self.La = as_matrix(La, 'La', rows=self.N, cols=self.N)
+            self.Ca = as_matrix(Ca, 'Ca', cols=self.n)
+        else:
+            # xi_i^2 = (sum_j w_ij sin z_ij)^2 <= (sum_j w_ij) sum_j w_ij z_ij^2 (|sin z| <=
+            # |z| and Cauchy-Schwarz), z_ij = x_i[s] - x_j[s]: a quadratic form in x[s].
+            r = self.weights.sum(axis=1)
+            La_cs = np.zeros((self.N, self.N))
+            for i in range(self.N):
+                for j in range(self.N):
+                    if self.weights[i, j]:
+                        e = np.zeros(self.N)
+                        e[i], e[j] = 1.0, -1.0
+                        La_cs += r[i] * self.weights[i, j] * np.outer(e, e)
+            self.La = La_cs
+            self.Ca = np.eye(self.n)[[self.state]]
         self._coupled = [tuple(int(j) for j in np.flatnonzero(self.weights[i]))
                          for i in range(self.N)]
 
@@ -165,6 +188,10 @@ class SinCoupling:
 
         ``sym(L_a)_+`` is the symmetric part of ``L_a`` clipped to PSD (:func:`psd_part`):
         ``E^T E`` must be PSD and the printed ``L_a`` is not symmetric (notes 5.2.4).
+        With ``bound='cauchy_schwarz'``, ``L_a = sum_i r_i sum_j w_ij (e_i - e_j)
+        (e_i - e_j)^T`` (``r_i = sum_j w_ij``) and ``C_a = e_state^T``: then
+        ``xi^T xi <= x^T E^T E x`` holds for every ``x`` (``|sin z| <= |z|``,
+        Cauchy-Schwarz), which the printed bound does not.
         """
         return np.kron(psd_part(self.La)[0], self.Ca.T @ self.Ca)
 
@@ -257,7 +284,8 @@ def bound_report(interaction, seed: int = 0, samples: int = 2000,
     clipped = bool(np.any(la_eig < 0.0))
     return {
         'test': 'xi^T xi <= x^T E^T E x (seed 004, Assumption 2.2 / Remark 2.1), '
-                'E^T E = sym(La)_+ (x) Ca^T Ca',
+                + ('E^T E = sym(La)_+ (x) Ca^T Ca' if interaction.bound == 'printed' else
+                   'E^T E = Cauchy-Schwarz bound of the sin coupling (x) e_s e_s^T'),
         'within_bound': bool(max_ratio <= 1.0 + BOUND_SLACK),
         'max_ratio': max_ratio,
         'max_ratio_random': float(best_random),

@@ -1333,11 +1333,16 @@ def _read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int
         i = int(np.flatnonzero(np.diag(weights))[0])
         raise ConfigError(f'{wkey}[{i + 1}][{i + 1}]', 'the diagonal must be 0 (no self-line)')
     bkey = _key(key, 'bound')
-    bound = _mapping(sec['bound'], bkey, ('La', 'Ca'), ('La', 'Ca'))
-    La = _matrix(bound['La'], _key(bkey, 'La'), rows=n_agents, cols=n_agents,
-                 symbol=f'(N={n_agents} agents)')
-    Ca = _matrix(bound['Ca'], _key(bkey, 'Ca'), cols=n, symbol='Ca (r x n)')
-    interaction = SinCoupling(n, weights, state, row, La, Ca)
+    if isinstance(sec['bound'], str):
+        # Our departure: the bound that provably holds (core/interaction.py, ete()).
+        _str(sec['bound'], bkey, ('cauchy_schwarz',))
+        interaction = SinCoupling(n, weights, state, row, bound='cauchy_schwarz')
+    else:
+        bound = _mapping(sec['bound'], bkey, ('La', 'Ca'), ('La', 'Ca'))
+        La = _matrix(bound['La'], _key(bkey, 'La'), rows=n_agents, cols=n_agents,
+                     symbol=f'(N={n_agents} agents)')
+        Ca = _matrix(bound['Ca'], _key(bkey, 'Ca'), cols=n, symbol='Ca (r x n)')
+        interaction = SinCoupling(n, weights, state, row, La, Ca)
     report = bound_report(interaction, seed=seed, samples=INTERACTION_CHECK_SAMPLES)
     if not report['within_bound']:
         warnings.warn(f'{key}: Assumption 2.2 (seed 004) fails numerically: '

@@ -66,7 +66,9 @@ __all__ = ['Step', 'VerifiedDesign', 'ClosedLoopCertificate', 'design_observer',
            'design_state_feedback', 'design_coupling', 'certify_closed_loop',
            'design_verified']
 
-_SOLVERS = ('CLARABEL', 'SCS')
+#: SCS is the fall-back; capped because on the vertex problems it can take minutes to
+#: return 'inaccurate' where Clarabel fails.
+_SOLVERS = ('CLARABEL', ('SCS', {'time_limit_secs': 60.0}))
 _MARGIN = 1e-7
 
 

@@ -1,0 +1,308 @@
+"""
+Seed 004 designs driven by a scenario file: what ``ft-formation design`` runs for them.
+
+A scenario whose ``design.method`` starts with ``seed004_`` is designed here:
+
+* ``seed004_theorem41``: the printed Theorem 4.1, LMI (15) with Eq. (20);
+* ``seed004_theorem42``: the printed Theorem 4.2, LMI (25);
+* ``seed004_corollary41``: the printed Corollary 4.1, LMI (31);
+* ``seed004_verified``: :mod:`ft_formation.core.lmi.seed004_verified` (the law follows
+  ``controller.type``: ``seed004_adaptive`` is the node-based law, else the constant one).
+
+The agent data come from the scenario (``agents.model``: ``A``, ``B``, ``Cy`` as the
+paper's ``C``; ``observer.F``, default ``B``; the graph of mode 1, which must be the only
+mode; the interaction bound ``E^T E``), the design weights from ``design:``. The design
+never needs the gains it is about to produce: the scenario is loaded with the gains
+replaced by zeros (:func:`load_for_design`), so a scenario can reference the gains file
+its own design writes.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Callable
+import warnings
+
+from ft_formation.core.errors import ConfigError
+from ft_formation.core.lmi import seed004 as s4
+from ft_formation.core.lmi import seed004_verified as sv
+import numpy as np
+
+__all__ = ['METHODS', 'load_for_design', 'problem_from_scenario', 'run']
+
+#: ``design.method`` -> formulation of :class:`~ft_formation.core.lmi.seed004.Seed004Problem`
+#: (``None``: the verified design).
+METHODS = {'seed004_theorem41': 'thm41', 'seed004_theorem42': 'thm42',
+           'seed004_corollary41': 'cor41', 'seed004_verified': None}
+_KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cecf',
+         'decay', 'observer_decay', 'observer_gain_bound', 'coupling_gain_bound', 'd_box',
+         'solve_if_proven')
+
+
+def load_for_design(path: str):
+    """
+    Load a seed 004 scenario with placeholder gains, and its ``design:`` mapping.
+
+    Parameters
+    ----------
+    path : str
+        Scenario file.
+
+    Returns
+    -------
+    scenario : Scenario
+        The loaded scenario (its controller gains are zeros, its UIO placed).
+    spec : dict
+        The ``design:`` mapping.
+
+    Raises
+    ------
+    ConfigError
+        Bad scenario or design section (one line).
+
+    """
+    from ft_formation.core.scenario import scenario_from_dict
+    import yaml
+
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except yaml.YAMLError as exc:
+        raise ConfigError('<yaml>', ' '.join(str(exc).split()), path) from None
+    if not isinstance(data, dict):
+        raise ConfigError('<yaml>', 'expected a mapping at the top level', path)
+    data = copy.deepcopy(data)
+    spec = data.get('design') or {}
+    if not isinstance(spec, dict):
+        raise ConfigError('design', 'expected a mapping', path)
+    agents = data.get('agents') or {}
+    model = agents.get('model') if isinstance(agents, dict) else None
+    ctrl = data.get('controller')
+    if isinstance(model, dict) and isinstance(ctrl, dict) and 'B' in model and 'Cy' in model:
+        try:
+            m = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[1]
+            n = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[0]
+            p = np.atleast_2d(np.asarray(model['Cy'], dtype=float)).shape[0]
+        except (TypeError, ValueError):
+            m = n = p = None      # the loader reports the bad matrix with its key
+        if m is not None:
+            zeros = {'Kx': np.zeros((m, n)).tolist()}
+            kind = ctrl.get('type')
+            if kind == 'seed004_constant':
+                zeros['Kg'] = np.zeros((m, p)).tolist()
+            elif kind == 'seed004_adaptive':
+                zeros['Ld'] = np.zeros((m, p)).tolist()
+                zeros['Xi'] = np.zeros((p, p)).tolist()
+            ctrl['gains'] = zeros
+    obs = data.get('observer')
+    if isinstance(obs, dict) and obs.get('type') == 'uio':
+        for key in ('file', 'H', 'J1'):
+            obs.pop(key, None)
+        obs['design'] = 'placement'
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', UserWarning)     # zero gains are not Hurwitz
+        scenario = scenario_from_dict(data, path)
+    return scenario, spec
+
+
+def _matrix(spec: dict, key: str, default, cols: int) -> np.ndarray:
+    value = spec.get(key, default)
+    try:
+        mat = np.atleast_2d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise ConfigError(f'design.{key}', 'expected a matrix of numbers') from None
+    if mat.ndim != 2 or mat.shape[1] != cols or not np.all(np.isfinite(mat)):
+        raise ConfigError(f'design.{key}', f'expected finite rows of {cols} numbers, got '
+                                           f'shape {mat.shape}')
+    return mat
+
+
+def _positive(spec: dict, key: str, default: float) -> float:
+    value = spec.get(key, default)
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f'design.{key}', f'expected a number, got {value!r}') from None
+    if not np.isfinite(val) or val <= 0:
+        raise ConfigError(f'design.{key}', f'must be a finite number > 0, got {val}')
+    return val
+
+
+def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
+    """
+    Build the :class:`~ft_formation.core.lmi.seed004.Seed004Problem` of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`load_for_design`.
+    spec : dict
+        Its ``design:`` mapping.
+
+    Returns
+    -------
+    Seed004Problem
+        The problem (formulation from ``design.method``).
+
+    Raises
+    ------
+    ConfigError
+        Unknown keys, bad values, a switching graph, a non-seed-004 controller.
+
+    """
+    unknown = sorted(set(spec) - set(_KEYS))
+    if unknown:
+        raise ConfigError(f'design.{unknown[0]}', f'unknown key; expected one of '
+                                                  f'{", ".join(_KEYS)}')
+    method = spec.get('method')
+    if method not in METHODS:
+        raise ConfigError('design.method', f'expected one of {", ".join(METHODS)}, got '
+                                           f'{method!r}')
+    ctrl = scenario.controller
+    if not str(ctrl.kind).startswith('seed004'):
+        raise ConfigError('controller.type', f'{method} designs a seed 004 controller, '
+                                             f'got {ctrl.kind!r}')
+    if len(scenario.graphs) != 1:
+        raise ConfigError('graphs.modes', f'seed 004 designs need one fixed graph, got '
+                                          f'{len(scenario.graphs)} modes')
+    model = scenario.model
+    n = model.n
+    F = scenario.observer.params.get('F')
+    F = model.B if F is None else np.asarray(F, dtype=float)
+    q = F.shape[1]
+    E = None
+    if scenario.interaction is not None:
+        ete = scenario.interaction.ete()
+        w, u = np.linalg.eigh(0.5 * (ete + ete.T))
+        E = (u * np.sqrt(np.clip(w, 0.0, None))) @ u.T      # E^T E = ete, E symmetric
+    formulation = METHODS[method] or 'thm41'
+    try:
+        return s4.Seed004Problem(
+            A=model.A, B=model.B, C=model.Cy, F=F,
+            laplacian=scenario.graphs[0].laplacian(), E=E,
+            gamma=_positive(spec, 'gamma', 0.1), eps1=_positive(spec, 'eps1', 1.0),
+            eps2=_positive(spec, 'eps2', 1.0), g=float(ctrl.g) if ctrl.g else 1.0,
+            alpha=_positive(spec, 'alpha', 1.0),
+            Cxc0=_matrix(spec, 'Cxc0', np.ones((1, n)), n),
+            Cecx=_matrix(spec, 'Cecx', np.ones((1, n)), n),
+            Cecf=_matrix(spec, 'Cecf', np.ones((1, q)), q),
+            formulation=formulation, name=scenario.name)
+    except ValueError as exc:
+        raise ConfigError('design', ' '.join(str(exc).split())) from None
+
+
+def _fmt(mat) -> str:
+    return np.array2string(np.asarray(mat), precision=4, suppress_small=True,
+                           max_line_width=96)
+
+
+def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) -> int:
+    """
+    Run the design of a seed 004 scenario; print what it did; write gains when certified.
+
+    Parameters
+    ----------
+    path : str
+        Scenario file.
+    out : str, optional
+        Gains file (default ``design.out`` relative to the scenario, else
+        ``runs/<name>-gains.yaml``).
+    say : callable
+        Line printer.
+
+    Returns
+    -------
+    int
+        0 certified and written, 1 infeasible (no gains written).
+
+    Raises
+    ------
+    ConfigError
+        Bad input (the CLI turns it into exit code 2).
+
+    """
+    from ft_formation.core.gains_file import write_seed004_gains
+
+    scenario, spec = load_for_design(path)
+    pb = problem_from_scenario(scenario, spec)
+    method = spec['method']
+    say(f'design {scenario.name!r}: {method}, N = {pb.N}, n = {pb.n}, m = {pb.m}, '
+        f'p = {pb.p}, q = {pb.q}, lambda_2(L) = {pb.lambda2:.4g}')
+    if METHODS[method] is not None:
+        proven = bool(spec.get('solve_if_proven', True))
+        res = s4.design_constant_gain(pb, solve_if_proven=proven)
+        for line in res.diagnosis:
+            say(f'  cause: {line}')
+        if res.solve is not None:
+            say(f'  solver: {res.solve.solver} {res.solve.status} in {res.solve.time_s:.2f} s')
+        if not res.feasible:
+            say(f'infeasible: {res.reason.split("; cause:")[0]}')
+            return 1
+        for check in res.checks:
+            say(f'  {check.name:<12} size {check.size:4d}  margin {check.margin: .4e}  '
+                f'{"ok" if check.ok else "FAIL"}')
+        gains = {'Kx': res.Kx, 'H': res.H, 'J1': res.J1}
+        if METHODS[method] == 'thm41':
+            gains['Kg'] = res.Kg
+        else:
+            gains['Ld'] = res.Kg / pb.alpha
+            # Xi_d = C^T+ Q_d0 B L_d (Theorem 4.2's recovery).
+            gains['Xi'] = np.linalg.pinv(pb.C.T) @ res.values['Q0'] @ pb.B @ gains['Ld']
+        record = {'method': method, 'margins': {c.name: c.margin for c in res.checks}}
+    else:
+        law = 'node' if scenario.controller.kind == 'seed004_adaptive' else 'constant'
+        box = spec.get('d_box', [0.0, 2.0])
+        if (not isinstance(box, (list, tuple)) or len(box) != 2
+                or not all(isinstance(b, (int, float)) for b in box) or box[0] > box[1]):
+            raise ConfigError('design.d_box', f'expected [lo, hi] with lo <= hi, got {box!r}')
+        res = sv.design_verified(
+            pb, law=law, decay=_positive(spec, 'decay', 0.5),
+            observer_decay=_positive(spec, 'observer_decay', 0.5),
+            observer_gain_bound=_positive(spec, 'observer_gain_bound', 1000.0),
+            coupling_gain_bound=_positive(spec, 'coupling_gain_bound', 2.0),
+            d_box=tuple(float(b) for b in box), progress=lambda line: say(f'  {line}'))
+        if not res.feasible:
+            say(f'infeasible: {res.reason}')
+            return 1
+        cert = res.certificate
+        say(f'  certified ||z||_2 / ||d||_2 < {cert.gamma:.4g} (Definition 2.1; the paper '
+            f'asks gamma = {pb.gamma:g}, i.e. {np.sqrt(pb.gamma):.4g} under its -gamma I)')
+        say(f'  same gains without the neighbour term: < {res.baseline.gamma:.4g}')
+        if law == 'node':
+            say(f'  valid while every d_i(t) stays in [{res.d_box[0]:g}, {res.d_box[1]:g}];'
+                f' cancellation residual ||Q B L_d - C^T Xi_d|| / ||Q B L_d|| = '
+                f'{res.cancellation_residual:.3g}')
+        say(f'  eig(M) slowest {max(res.eig_M.real):.4g}; closed loop slowest '
+            f'{cert.eig_max:.4g}')
+        gains = res.gains()
+        record = {'method': method, 'law': law, 'gamma_certified': cert.gamma,
+                  'gamma_baseline': res.baseline.gamma,
+                  'd_box': list(res.d_box) if res.d_box else None,
+                  'cancellation_residual': (None if law == 'constant'
+                                            else res.cancellation_residual),
+                  'steps': [{'name': st.name, 'status': st.status, 'solver': st.solver,
+                             'time_s': round(st.time_s, 3), 'value': st.value,
+                             'min_margin': min(st.margins.values()) if st.margins else None}
+                            for st in res.steps]}
+    for key, mat in gains.items():
+        say(f'  {key} = {_fmt(mat)}')
+    target = out or spec.get('out')
+    if target and not out:
+        target = Path(path).parent / target
+    target = Path(target or f'runs/{scenario.name}-gains.yaml')
+    write_seed004_gains(target, {k: np.asarray(v) for k, v in gains.items()},
+                        {'scenario': scenario.name, **_plain(record)})
+    say(f'wrote {target}')
+    return 0
+
+
+def _plain(value):
+    """Return ``value`` with numpy scalars turned into Python numbers (YAML-safe)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
