@@ -45,3 +45,81 @@ def test_design_bad_input_exit_2(tmp_path, capsys, change, key):
     assert main(['design', str(path), '--out', str(tmp_path / 'g.yaml')]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0] and str(path) in err[0]
+
+
+PARAMS = Path(__file__).resolve().parents[1] / 'params'
+
+
+def _seed004(tmp_path, name, **design):
+    data = yaml.safe_load((PARAMS / f'{name}.yaml').read_text())
+    data['design'].update(design)
+    data['design'] = {k: v for k, v in data['design'].items() if v is not None}
+    # The gains files are referenced relative to the scenario: point them at params/.
+    for section in ('observer', 'controller'):
+        sec = data[section]
+        if 'file' in sec:
+            sec['file'] = str(PARAMS / sec['file'])
+        if isinstance(sec.get('gains'), dict) and 'file' in sec['gains']:
+            sec['gains']['file'] = str(PARAMS / sec['gains']['file'])
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_design_seed004_verified_case1_writes_certified_gains(tmp_path, capsys):
+    from ft_formation.core.gains_file import read_seed004_gains
+    from ft_formation.core.scenario import load_scenario
+    out = tmp_path / 'g.yaml'
+    path = _seed004(tmp_path, 'seed004_case1_verified', out=None)
+    assert main(['design', str(path), '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'certified ||z||_2 / ||d||_2 <' in text and 'wrote' in text
+    gains, meta = read_seed004_gains(out)
+    assert set(gains) == {'Kx', 'Kg', 'H', 'J1'}
+    assert meta['method'] == 'seed004_verified' and meta['gamma_certified'] > 0
+    assert all(st['min_margin'] > 0 for st in meta['steps'])
+    # The committed gains file is what this design produces (up to solver tolerance).
+    committed, _ = read_seed004_gains(PARAMS / 'gains' / 'seed004_case1_verified.yaml')
+    for key in gains:
+        np_close = abs(gains[key] - committed[key]).max() <= 1e-3 * max(
+            1.0, abs(committed[key]).max())
+        assert np_close, key
+    # A scenario can use the file it wrote.
+    data = yaml.safe_load(path.read_text())
+    data['observer']['file'] = str(out)
+    data['controller']['gains']['file'] = str(out)
+    path.write_text(yaml.safe_dump(data))
+    assert load_scenario(path).controller.kind == 'seed004_constant'
+
+
+@pytest.mark.parametrize('method,cause', [
+    ('seed004_theorem41', 'rank(C F) = 0 < q = 3'),
+    ('seed004_corollary41', 'A Hurwitz'), ('seed004_theorem42', 'LMI (25)')])
+def test_design_seed004_printed_infeasible_exit_1(tmp_path, capsys, method, cause):
+    name = 'seed004_case1_verified' if method.endswith('41') and 'theorem' in method else \
+        'seed004_case2_verified'
+    out = tmp_path / 'g.yaml'
+    # solve_if_proven false: the proof suffices here (the solves take minutes).
+    path = _seed004(tmp_path, name, method=method, solve_if_proven=False)
+    assert main(['design', str(path), '--out', str(out)]) == 1
+    text = capsys.readouterr().out
+    lines = [ln for ln in text.splitlines() if ln.startswith('infeasible')]
+    assert len(lines) == 1 and 'proven infeasible' in lines[0] and not out.exists()
+    assert cause in text
+
+
+@pytest.mark.parametrize('change,key', [
+    ({'method': 'seed004_theorem9'}, 'design.method'), ({'colour': 'red'}, 'design.colour'),
+    ({'d_box': [2.0, 1.0]}, 'design.d_box'), ({'decay': -1.0}, 'design.decay'),
+    ({'Cxc0': [[1, 0]]}, 'design.Cxc0')])
+def test_design_seed004_bad_input_exit_2(tmp_path, capsys, change, key):
+    path = _seed004(tmp_path, 'seed004_case2_verified', **change)
+    assert main(['design', str(path), '--out', str(tmp_path / 'g.yaml')]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and str(path) in err[0]
+
+
+def test_design_seed004_rejects_seed000_options(tmp_path, capsys):
+    path = _seed004(tmp_path, 'seed004_case1_verified')
+    assert main(['design', str(path), '--theorem', '1']) == 2
+    assert 'seed 000 options' in capsys.readouterr().err

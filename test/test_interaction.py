@@ -7,6 +7,7 @@ from ft_formation.core.engine import simulate
 from ft_formation.core.interaction import bound_report, PhysicsInbox, psd_part, SinCoupling
 from ft_formation.core.plant import LinearPlant
 from ft_formation.core.scenario import load_scenario, scenario_from_dict
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 import scipy.linalg
@@ -179,3 +180,16 @@ def test_bad_interaction_arguments(args, match):
     kwargs.update(args)
     with pytest.raises(ValueError, match=match):
         SinCoupling(**kwargs)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+       st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
+def test_cauchy_schwarz_bound_always_holds(angles, w):
+    weights = np.array([[0.0, w[0], w[1]], [w[2], 0.0, w[3]], [w[4], w[5], 0.0]])
+    sc = SinCoupling(4, weights, 0, 1, bound='cauchy_schwarz')
+    x = np.zeros((3, 4))
+    x[:, 0] = angles
+    xi = sc.terms(x).reshape(-1)
+    xs = x.reshape(-1)
+    assert xi @ xi <= xs @ sc.ete() @ xs * (1 + 1e-12) + 1e-12
