@@ -121,32 +121,49 @@ class AgentNode(Node):
         self._fault_revision = revision
         self.get_logger().info(f'fault state revision {revision}: {len(data["faults"])} faults')
 
-    def _on_output(self, sender: int, msg) -> None:
-        """Validate a neighbour sample (msg_schemas/agent_output.yaml) and offer it."""
+    def _validated(self, sender: int, msg, names: list, prefix: str, what: str):
+        """
+        Return ``(t_now, stamp, values)`` of a neighbour message, or None (drop counted).
+
+        The checks of ``msg_schemas/agent_output.yaml`` (and ``physics_state.yaml``, whose
+        reasons carry the prefix ``physics.``), in their order: sender, length, labels,
+        finite values, a stamp not ahead of the clock.
+        """
         if msg.header.frame_id != f'agent_{sender}':
-            self.diagnostics.drop('unknown_sender', f'frame_id {msg.header.frame_id!r} on '
-                                  f'the topic of agent {sender}')
-            return
-        n = self.core.out_size
+            self.diagnostics.drop(prefix + 'unknown_sender', f'frame_id '
+                                  f'{msg.header.frame_id!r} on the {what}topic of agent '
+                                  f'{sender}')
+            return None
+        n = len(names)
         if len(msg.position) != n or len(msg.name) != n:
-            self.diagnostics.drop('wrong_length', f'agent {sender}: {len(msg.position)} '
-                                  f'values, {len(msg.name)} names, expected {n}')
-            return
-        if list(msg.name) != self._names_out:
-            self.diagnostics.drop('malformed', f'agent {sender}: labels {list(msg.name)}')
-            return
+            self.diagnostics.drop(prefix + 'wrong_length', f'agent {sender}: '
+                                  f'{len(msg.position)} values, {len(msg.name)} names, '
+                                  f'expected {n}')
+            return None
+        if list(msg.name) != names:
+            self.diagnostics.drop(prefix + 'malformed', f'agent {sender}: labels '
+                                  f'{list(msg.name)}')
+            return None
         values = np.asarray(msg.position, dtype=float)
         if not np.all(np.isfinite(values)):
-            self.diagnostics.drop('non_finite', f'agent {sender}')
-            return
+            self.diagnostics.drop(prefix + 'non_finite', f'agent {sender}')
+            return None
         t_now = self.clock.t()
         if t_now is None:
-            return
+            return None
         stamp = stamp_to_seconds(msg.header.stamp) - self.clock.start_time
         if stamp > t_now + FUTURE_TOLERANCE or not math.isfinite(stamp):
-            self.diagnostics.drop('malformed', f'agent {sender}: stamp {stamp:.3f} s is '
-                                  f'ahead of the clock ({t_now:.3f} s)')
+            self.diagnostics.drop(prefix + 'malformed', f'agent {sender}: stamp '
+                                  f'{stamp:.3f} s is ahead of the clock ({t_now:.3f} s)')
+            return None
+        return t_now, stamp, values
+
+    def _on_output(self, sender: int, msg) -> None:
+        """Validate a neighbour sample (msg_schemas/agent_output.yaml) and offer it."""
+        checked = self._validated(sender, msg, self._names_out, '', '')
+        if checked is None:
             return
+        t_now, stamp, values = checked
         max_age = self.scenario.link.max_age
         if max_age is not None and t_now - stamp > max_age:
             self.diagnostics.drop('stale', f'agent {sender}: sample {t_now - stamp:.3f} s old')
@@ -156,34 +173,9 @@ class AgentNode(Node):
 
     def _on_physics(self, sender: int, msg) -> None:
         """Validate a coupled agent's true state (msg_schemas/physics_state.yaml)."""
-        if msg.header.frame_id != f'agent_{sender}':
-            self.diagnostics.drop('physics.unknown_sender', f'frame_id '
-                                  f'{msg.header.frame_id!r} on the physics topic of agent '
-                                  f'{sender}')
-            return
-        n = self.core.n
-        if len(msg.position) != n or len(msg.name) != n:
-            self.diagnostics.drop('physics.wrong_length', f'agent {sender}: '
-                                  f'{len(msg.position)} values, {len(msg.name)} names, '
-                                  f'expected {n}')
-            return
-        if list(msg.name) != self._names_x:
-            self.diagnostics.drop('physics.malformed', f'agent {sender}: labels '
-                                  f'{list(msg.name)}')
-            return
-        values = np.asarray(msg.position, dtype=float)
-        if not np.all(np.isfinite(values)):
-            self.diagnostics.drop('physics.non_finite', f'agent {sender}')
-            return
-        t_now = self.clock.t()
-        if t_now is None:
-            return
-        stamp = stamp_to_seconds(msg.header.stamp) - self.clock.start_time
-        if stamp > t_now + FUTURE_TOLERANCE or not math.isfinite(stamp):
-            self.diagnostics.drop('physics.malformed', f'agent {sender}: stamp {stamp:.3f} s '
-                                  f'is ahead of the clock ({t_now:.3f} s)')
-            return
-        self.core.offer_state(sender - 1, stamp, values)
+        checked = self._validated(sender, msg, self._names_x, 'physics.', 'physics ')
+        if checked is not None:
+            self.core.offer_state(sender - 1, checked[1], checked[2])
 
     # ----------------------------------------------------------------- step
     def _mode_at(self, t: float) -> int:

@@ -608,26 +608,26 @@ def design_verified(pb: Seed004Problem, law: str = 'constant', decay: float = 0.
         raise ValueError(f"law must be 'constant' or 'node', got {law!r}")
     say = progress or (lambda line: None)
     res = VerifiedDesign(False, law, Kf=pb.Kf, d_box=tuple(d_box) if law == 'node' else None)
+    def record(st):
+        res.steps.append(st)
+        say(_line(st))
+        return st
+
     H, J1, st = design_observer(pb, observer_decay, observer_gain_bound)
-    res.steps.append(st)
-    say(_line(st))
-    if H is None or not st.ok:
+    if not record(st).ok:     # also when the solver found nothing (no margins)
         res.reason = f'observer step: {st.status}'
         return res
     res.H, res.J1 = H, J1
     res.eig_M = np.linalg.eigvals(observer_matrices(augment(pb.A, pb.B, pb.C, pb.F),
                                                     H, J1).M)
     Kx, Q0, st = design_state_feedback(pb.A, pb.B, decay, E0=agent_interaction_bound(pb))
-    res.steps.append(st)
-    say(_line(st))
-    if Kx is None or not st.ok:
+    if not record(st).ok:
         res.reason = f'state-feedback step: {st.status}'
         return res
     res.Kx, res.Q0 = Kx, Q0
     g = pb.g if law == 'constant' else pb.alpha
     Kg, st = design_coupling(pb, Kx, g, coupling_gain_bound)
-    res.steps.append(st)
-    say(_line(st))
+    record(st)
     res.Kg = Kg
     if law == 'node':
         qbl = Q0 @ pb.B @ Kg
@@ -638,12 +638,10 @@ def design_verified(pb: Seed004Problem, law: str = 'constant', decay: float = 0.
     else:
         cert = certify_closed_loop(pb, Kx, Kg, H, J1, g=pb.g, name='certificate')
     res.certificate = cert
-    res.steps.append(cert.step)
-    say(_line(cert.step))
+    record(cert.step)
     res.baseline = certify_closed_loop(pb, Kx, np.zeros_like(Kg), H, J1, g=0.0,
                                        name='baseline (K_g = 0)')
-    res.steps.append(res.baseline.step)
-    say(_line(res.baseline.step))
+    record(res.baseline.step)
     res.feasible = cert.feasible
     res.reason = 'certified' if cert.feasible else f'certificate: {cert.step.status}'
     return res
