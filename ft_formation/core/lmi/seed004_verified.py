@@ -608,6 +608,7 @@ def design_verified(pb: Seed004Problem, law: str = 'constant', decay: float = 0.
         raise ValueError(f"law must be 'constant' or 'node', got {law!r}")
     say = progress or (lambda line: None)
     res = VerifiedDesign(False, law, Kf=pb.Kf, d_box=tuple(d_box) if law == 'node' else None)
+
     def record(st):
         res.steps.append(st)
         say(_line(st))
