@@ -57,7 +57,8 @@ def cmd_check(args) -> int:
     report = {'scenario': scenario.name, 'agents': scenario.n_agents,
               'modes': len(scenario.graphs), 'gains': scenario.controller.gains_source,
               'gain_check': scenario.controller.check,
-              'uncertainty': scenario.uncertainty_report, 'design': scenario.design}
+              'uncertainty': scenario.uncertainty_report,
+              'interaction': scenario.interaction_report, 'design': scenario.design}
     print(json.dumps(report, indent=2, default=float))
     return 0
 
