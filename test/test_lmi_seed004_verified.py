@@ -145,3 +145,21 @@ def test_bad_law_and_box():
     with pytest.raises(ValueError, match='d_box'):
         v.certify_closed_loop(toy(), [[1.0]], [[0.0]], np.zeros((2, 1)), np.zeros((2, 1)),
                               d_box=(2.0, 1.0))
+
+
+def test_modal_certificate_equals_the_full_one():
+    from ft_formation.core.gains_file import read_seed004_gains
+    from pathlib import Path
+    gains, _ = read_seed004_gains(Path(__file__).resolve().parents[1] / 'params' / 'gains'
+                                  / 'seed004_case1_verified.yaml')
+    pb = v.case1_problem()
+    args = (pb, gains['Kx'], gains['Kg'], gains['H'], gains['J1'])
+    modal = v.certify_closed_loop(*args, modal=True)
+    full = v.certify_closed_loop(*args, modal=False)
+    assert modal.feasible and full.feasible
+    assert 'modal' in modal.step.name and 'modal' not in full.step.name
+    # Both re-checked on the N-agent LMI; the decomposition is exact, so equal gamma.
+    assert modal.gamma == pytest.approx(full.gamma, rel=1e-3)
+    # A destabilising neighbour gain is caught by the modal route too.
+    bad = v.certify_closed_loop(pb, gains['Kx'], -50 * gains['Kg'], gains['H'], gains['J1'])
+    assert not bad.feasible

@@ -97,38 +97,38 @@ meta:
   scenario: seed004_case1_verified
   method: seed004_verified
   law: constant
-  gamma_certified: 0.7733250297283771
-  gamma_baseline: 0.7612294254278416
+  gamma_certified: 0.7733220044955019
+  gamma_baseline: 0.7612097342446744
   d_box: null
   cancellation_residual: null
   steps:
   - name: observer
     status: optimal
     solver: CLARABEL
-    time_s: 0.042
+    time_s: 0.084
     value: 1.2258236890706962
     min_margin: 0.0015638998504457445
   - name: state feedback
     status: optimal
     solver: CLARABEL
-    time_s: 0.018
+    time_s: 0.019
     value: 17.79407866992889
     min_margin: 1.5278541098950882e-08
   - name: coupling
     status: optimal
     solver: scipy Nelder-Mead
-    time_s: 0.078
+    time_s: 0.081
     value: 0.5517656463796369
     min_margin: 0.045765640162177545
-  - name: certificate
+  - name: certificate (modal)
     status: optimal
     solver: CLARABEL
-    time_s: 5.081
-    value: 0.7733250297283771
-    min_margin: 3.088378076672215e-07
-  - name: baseline (K_g = 0)
+    time_s: 0.209
+    value: 0.7733220044955019
+    min_margin: 1.7725369669808934e-07
+  - name: baseline (K_g = 0) (modal)
     status: optimal
     solver: CLARABEL
-    time_s: 4.685
-    value: 0.7612294254278416
-    min_margin: 3.75193418275513e-07
+    time_s: 0.161
+    value: 0.7612097342446744
+    min_margin: 2.993606102868781e-07

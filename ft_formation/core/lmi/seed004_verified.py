@@ -61,6 +61,7 @@ from ft_formation.core.lmi.certificate import certify, solve
 from ft_formation.core.lmi.seed004 import Seed004Problem
 from ft_formation.core.uio import augment, observer_matrices
 import numpy as np
+import scipy.linalg
 
 __all__ = ['Step', 'VerifiedDesign', 'ClosedLoopCertificate', 'design_observer',
            'design_state_feedback', 'design_coupling', 'certify_closed_loop',
@@ -435,8 +436,8 @@ def _brl(blk, v, ops, ete, with_xi):
 
 
 def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
-                        d_box: tuple | None = None, name: str = 'closed loop'
-                        ) -> ClosedLoopCertificate:
+                        d_box: tuple | None = None, name: str = 'closed loop',
+                        modal: bool = True) -> ClosedLoopCertificate:
     """
     Certify the H-inf bound of the closed loop (14) (or (24)) with the gains as given.
 
@@ -459,6 +460,10 @@ def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
         vertices of ``Lambda_d``, common ``Q`` and ``P``).
     name : str
         Label of the step.
+    modal : bool
+        Without interaction and with the constant law, solve one small LMI per
+        eigenvalue of ``L`` instead of the ``N``-agent one (exact, see
+        :func:`_certify_modal`); the re-check is on the ``N``-agent LMI either way.
 
     Returns
     -------
@@ -496,6 +501,9 @@ def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
     if eig_max >= 0:
         step = Step(name, 'skipped: closed loop not Hurwitz', '', 0.0, [])
         return ClosedLoopCertificate(False, float('inf'), step, verts, eig_max)
+    if modal and not with_xi and d_box is None:
+        return _certify_modal(pb, Kx, Kg, H, J1, float(g), name, blks[0], lmis, verts,
+                              eig_max)
     report, sizes = _run(name, cp.Minimize(v['s']), lmis(v, CvxpyOps))
     if not report.feasible or v['Q'].value is None:
         step = Step(name, report.status, report.solver, report.time_s, sizes)
@@ -506,6 +514,53 @@ def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
         num['tau'] = float(num['tau'])
     checks = certify(lmis(num, NumpyOps))
     step = _step(name, report, sizes, checks, np.sqrt(num['s']))
+    ok = all(c.ok for c in checks)
+    return ClosedLoopCertificate(ok, float(np.sqrt(num['s'])) if ok else float('inf'), step,
+                                 verts, eig_max)
+
+
+def _certify_modal(pb, Kx, Kg, H, J1, g, name, full_blk, full_lmis, verts, eig_max):
+    """
+    Certificate of the constant law without interaction, one LMI per eigenvalue of L.
+
+    ``L = U diag(lambda_k) U^T`` (symmetric, Lemma 2.1): the orthogonal change
+    ``x = (U (x) I) x~`` (same for ``e``, ``d``, ``z``) keeps every 2-norm and turns the
+    closed loop (14) into ``N`` decoupled systems with ``A - B K_x + g lambda_k B K_g C``;
+    so ``||G_zd|| = max_k ||G_k||`` and the ``N`` small bounded-real LMIs with their own
+    ``Q_k, P_k`` are equivalent to the big one. The solution is mapped back,
+    ``Q = (U (x) I) diag(Q_k) (U (x) I)^T``, and the ``N``-agent LMI is re-checked in
+    numpy: the certificate does not rest on the decomposition.
+    """
+    n, q, N = pb.n, pb.q, pb.N
+    lams, U = np.linalg.eigh(pb.laplacian)
+    aug = augment(pb.A, pb.B, pb.C, pb.F)
+    obs = observer_matrices(aug, H, J1)
+    K = np.hstack([Kx, pb.Kf])
+    ce = np.hstack([pb.Cecx, pb.Cecf])
+    s = cp.Variable(name='gamma2')
+    Qs = [cp.Variable((n, n), symmetric=True, name=f'Q_{k + 1}') for k in range(N)]
+    Ps = [cp.Variable((n + q, n + q), symmetric=True, name=f'P_{k + 1}') for k in range(N)]
+
+    def blk(lam):
+        return (pb.A - pb.B @ Kx + g * lam * pb.B @ Kg @ pb.C, pb.B @ K, obs.M, aug.Dbar,
+                None, pb.Cxc0, ce)
+
+    lmis = []
+    for k, lam in enumerate(lams):
+        vals = {'Q': Qs[k], 'P': Ps[k], 's': s}
+        lmis += [(f'BRL[lambda = {lam:.4g}]', _brl(blk(lam), vals, CvxpyOps, None, False),
+                  '<'), (f'Q_{k + 1}', Qs[k], '>'), (f'P_{k + 1}', Ps[k], '>')]
+    report, sizes = _run(name, cp.Minimize(s), lmis)
+    if not report.feasible or s.value is None:
+        step = Step(name, report.status, report.solver, report.time_s, sizes)
+        return ClosedLoopCertificate(False, float('inf'), step, verts, eig_max)
+    ux, ue = np.kron(U, np.eye(n)), np.kron(U, np.eye(n + q))
+    Q = ux @ scipy.linalg.block_diag(*[np.asarray(x.value) for x in Qs]) @ ux.T
+    P = ue @ scipy.linalg.block_diag(*[np.asarray(x.value) for x in Ps]) @ ue.T
+    num = {'Q': 0.5 * (Q + Q.T), 'P': 0.5 * (P + P.T),
+           's': float(s.value) * (1.0 + 1e-6) + 1e-9}
+    checks = certify(full_lmis(num, NumpyOps))
+    step = _step(name + ' (modal)', report, sizes, checks, np.sqrt(num['s']))
     ok = all(c.ok for c in checks)
     return ClosedLoopCertificate(ok, float(np.sqrt(num['s'])) if ok else float('inf'), step,
                                  verts, eig_max)
@@ -661,12 +716,14 @@ def case1_problem() -> Seed004Problem:
 
     As printed (notes_004 Sec. 5.1: ``A``, ``B``, ``C = [I_3, 0]``, path graph, ``g = 1``,
     the printed ``C_xc0, C_ecx``) except for one change: the fault is re-parametrised
-    onto range(B), ``F_r = B V_3`` with ``V_3`` the first three right singular vectors of
-    ``B`` (``q = 3``), because the component of ``f`` along null(B) = ``1_4`` has no effect
-    on the plant and no observer can estimate it (``M`` has an eigenvalue at 0 for every
+    onto range(B), ``F_r = B V`` with ``V = [[1, 1, 0], [1, -1, 0], [-1, 0, 1],
+    [-1, 0, -1]]`` (yaw, pitch and roll voltage patterns, orthogonal to null(B) =
+    ``1_4``; ``q = 3``), because the component of ``f`` along ``1_4`` has no effect on the
+    plant and no observer can estimate it (``M`` has an eigenvalue at 0 for every
     ``H, J_1`` with ``F = B``; :func:`ft_formation.core.lmi.seed004.diagnose`).
-    ``C_ecf`` becomes ``C_ecf V_3``. The output matrix is the printed one: the full ``P``
-    of step 1 does not need ``rank(C F) = q``.
+    ``C_ecf`` becomes ``C_ecf V = [2.5, 0, -0.5]``. The output matrix is the printed one:
+    the full ``P`` of step 1 does not need ``rank(C F) = q``. Same data as
+    ``params/seed004_case1_verified.yaml``.
 
     Returns
     -------
@@ -676,10 +733,11 @@ def case1_problem() -> Seed004Problem:
     """
     from ft_formation.core.lmi import seed004 as s4
 
-    pb = s4.case1_corrected()
-    return Seed004Problem(A=pb.A, B=pb.B, C=np.hstack([np.eye(3), np.zeros((3, 3))]),
-                          F=pb.F, laplacian=pb.laplacian, gamma=pb.gamma, g=1.0,
-                          Cxc0=pb.Cxc0, Cecx=pb.Cecx, Cecf=pb.Cecf, name='case 1 verified')
+    pb = s4.case1_printed()
+    V = np.array([[1.0, 1, 0], [1, -1, 0], [-1, 0, 1], [-1, 0, -1]])
+    return Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.B @ V, laplacian=pb.laplacian,
+                          gamma=pb.gamma, g=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx,
+                          Cecf=pb.Cecf @ V, name='case 1 verified')
 
 
 def case2_problem() -> Seed004Problem:
