@@ -93,10 +93,26 @@ def cmd_report(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    """Write an example's report: the paper's figures and claims against our numbers."""
+    """
+    Write an example's report: the paper's figures and claims against our numbers.
+
+    A seed 004 scenario (``controller.type: seed004_*``, named ``seed004_case<k>_*``)
+    gets the report of its whole case (``report/seed004.py``: printed, decentralised,
+    verified and verified-decentralised runs); there ``--bag`` is ``PATH`` (of the given
+    scenario) or ``variant=PATH,...``, ``--search`` runs the solver on the printed LMIs
+    and ``--no-verify`` skips the certificate attempt for the printed gains.
+    """
     from ft_formation.core.engine import simulate
     from ft_formation.report.seed000 import write_report
     scenario = _load(args.scenario)
+    if scenario.controller.kind.startswith('seed004'):
+        from ft_formation.report import seed004
+        path = seed004.reproduce(args.scenario, out=args.out, bags=args.bag,
+                                 duration=args.duration, design=not args.no_design,
+                                 solve=args.search, certify=not args.no_verify,
+                                 progress=lambda line: print(f'  {line}', flush=True))
+        print(f'wrote {path}')
+        return 0
     if args.duration:
         import dataclasses
         scenario = dataclasses.replace(scenario, duration=args.duration)

@@ -1,10 +1,12 @@
 """
-Integration: seed 004's Case 2 (printed gains) over ROS, one process per agent.
+Integration: seed 004's Case 2 (printed gains) and Case 1 (verified design) over ROS.
 
-One short run of ``scripts/run_formation.sh`` (real processes, real DDS, the recorder's
-MCAP bag) of ``params/seed004_case2_printed.yaml``: three machines coupled physically
-through ``/agent_<i>/physics_state`` (the sin interaction of Eq. (1)), the adaptive
-coupling d_i(t) of Eqs. (21)-(22), compared with the offline engine.
+One short run each of ``scripts/run_formation.sh`` (real processes, real DDS, the
+recorder's MCAP bag): ``params/seed004_case2_printed.yaml``, three machines coupled
+physically through ``/agent_<i>/physics_state`` (the sin interaction of Eq. (1)), the
+adaptive coupling d_i(t) of Eqs. (21)-(22), compared with the offline engine; and
+``params/seed004_case1_verified.yaml``, the three quadrotors with the verified gains,
+compared with the engine and checked to estimate the identifiable part of the fault.
 """
 
 import dataclasses
@@ -19,6 +21,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'params' / 'seed004_case2_printed.yaml'
 DURATION = 10.0
+CASE1 = REPO / 'params' / 'seed004_case1_verified.yaml'
+CASE1_DURATION = 8.0
 #: Largest physics lag (ticks) searched when matching xi_phys to the recorded states.
 MAX_LAG = 40
 
@@ -33,13 +37,12 @@ def scenario():
         return dataclasses.replace(load_scenario(SCENARIO), duration=DURATION)
 
 
-@pytest.fixture(scope='module')
-def ros_run(tmp_path_factory):
-    """Run Case 2 over ROS for DURATION s; return the output directory."""
-    out = tmp_path_factory.mktemp('seed004_case2')
+def _run_formation(scenario_file, duration, out):
+    """Run a scenario over ROS with scripts/run_formation.sh; fail with the logs."""
     proc = subprocess.run(
-        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
-         '--duration', str(DURATION), '--out', str(out), '--start-delay', '4'],
+        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario',
+         str(scenario_file), '--duration', str(duration), '--out', str(out),
+         '--start-delay', '4'],
         env=isolated_ros_env(), capture_output=True, text=True, timeout=240)
     if proc.returncode != 0:
         logs = ''.join(f'\n--- {p.name}\n' + p.read_text()[-1500:]
@@ -47,6 +50,12 @@ def ros_run(tmp_path_factory):
         pytest.fail(f'run_formation.sh failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n'
                     f'{proc.stderr[-3000:]}{logs}')
     return out
+
+
+@pytest.fixture(scope='module')
+def ros_run(tmp_path_factory):
+    """Run Case 2 over ROS for DURATION s; return the output directory."""
+    return _run_formation(SCENARIO, DURATION, tmp_path_factory.mktemp('seed004_case2'))
 
 
 @pytest.fixture(scope='module')
@@ -161,3 +170,60 @@ def test_physics_counters_on_diagnostics(ros_run, scenario):
             late = int(values[f'physics.{j + 1}.late'])
             assert used >= 0.98 * ticks and 0 <= late <= used, values
         assert not any(k.startswith('dropped.') for k in values), values
+
+
+# ------------------------------------------------------------ Case 1, verified design
+@pytest.fixture(scope='module')
+def case1():
+    """Return Case 1 with the verified design, shortened to CASE1_DURATION s."""
+    from ft_formation.core.scenario import load_scenario
+    return dataclasses.replace(load_scenario(CASE1), duration=CASE1_DURATION)
+
+
+@pytest.fixture(scope='module')
+def case1_traces(case1, tmp_path_factory):
+    """Run Case 1 (verified) over ROS and offline; return (ROS trace, offline trace)."""
+    from ft_formation.core.engine import simulate
+    from ft_formation.report.bag import trace_from_bag
+    out = _run_formation(CASE1, CASE1_DURATION, tmp_path_factory.mktemp('seed004_case1'))
+    n_ticks = int(round(case1.duration / case1.dt)) + 1
+    ros = trace_from_bag(out / 'bag', case1.name, range(1, case1.n_agents + 1),
+                         case1.model.n, case1.model.q, case1.dt, n_ticks)
+    return ros, simulate(case1)
+
+
+def test_case1_verified_ros_run_matches_offline_engine(case1_traces):
+    """Every tick recorded; states agree with the engine (RMS 10 % + 0.002, max 0.01)."""
+    ros, off = case1_traces
+    assert np.mean(np.all(np.isfinite(ros.x), axis=2)) >= 0.98
+    window = ros.t > 0.5
+
+    def rms(trace):
+        return np.sqrt(np.nanmean(np.linalg.norm(trace.x[:, window], axis=2) ** 2, axis=1))
+    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.002), (rms(ros), rms(off))
+    assert np.nanmax(np.abs(ros.x - off.x)) < 0.01
+    assert np.nanmax(np.abs(ros.f_true[:, window] - off.f_true[:, window])) < 1e-9
+    assert np.allclose(ros.coupling[np.isfinite(ros.coupling)], 1.0)      # g = 1
+
+
+def test_case1_verified_ros_fault_estimate_tracks_the_identifiable_projection(case1,
+                                                                              case1_traces):
+    """
+    Over ROS, f_hat follows B^+ B f (notes 6.3.1), not f itself.
+
+    On 2-8 s (after the start, before the f_12 switch) the RMS of f_hat - B^+ B f on the
+    faulty channels is below 10 % of the fault's peak and well below that of f_hat - f.
+    """
+    ros, _ = case1_traces
+    B = np.asarray(case1.model.B, float)
+    proj = np.linalg.pinv(B) @ B
+    window = (ros.t >= 2.0) & (ros.t < 8.0)
+    for agent, channel in ((1, 2), (3, 4)):
+        a, c = agent - 1, channel - 1
+        f = ros.f_true[a, window]
+        fh = ros.f_hat[a, window, c]
+        err_proj = np.sqrt(np.nanmean((fh - (f @ proj.T)[:, c]) ** 2))
+        err_true = np.sqrt(np.nanmean((fh - f[:, c]) ** 2))
+        peak = np.nanmax(np.abs(f[:, c]))
+        assert err_proj < 0.10 * peak, (agent, err_proj, peak)
+        assert err_proj < 0.5 * err_true, (agent, err_proj, err_true)
