@@ -62,3 +62,11 @@ def test_design_section_certifies_the_paper_gains_and_checks_ours(example1):
     printed = next(line for line in text.splitlines() if 'printed gains admit' in line)
     assert printed.endswith('| yes |')
     assert '(stable)' in text
+
+
+@pytest.mark.parametrize('name', ['seed000_example1', 'seed000_example3'])
+def test_claims_of_a_run_shorter_than_the_claim_windows(name):
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / 'params' / f'{name}.yaml')
+    trace = simulate(scenario, duration=2.0)
+    rows = seed000.claims(scenario, trace, 'cmd')
+    assert any('not reached: the run ends before' in row for row in rows)

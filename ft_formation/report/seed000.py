@@ -267,9 +267,12 @@ def claims(scenario, trace, command: str) -> list[str]:
                          f'below 1 % of the initial error from t = {_fmt(t2)} s', t2 is not None
                          and t2 <= 2.0, command))
         window = (trace.t >= 10.0) & (trace.t <= 12.5)
-        peak = float(np.nanmax(metrics.error_norms(trace)[:, window]))
+        ours = 'not reached: the run ends before 10 s'
+        if window.any():
+            peak = float(np.nanmax(metrics.error_norms(trace)[:, window]))
+            ours = f'peak error {peak:.3g} during 10-12.5 s'
         rows.append(_row('pulse disturbance 10-12 s suppressed quickly', 'small fluctuation',
-                         f'peak error {peak:.3g} during 10-12.5 s', None, command))
+                         ours, None, command))
     elif name.endswith('example2'):
         t8 = convergence_time(trace, 0.01)
         rows.append(_row('errors converge under faults + switching (Fig. 3)',
@@ -279,6 +282,10 @@ def claims(scenario, trace, command: str) -> list[str]:
         err = centre_error(trace)
         # Between convergence (8 s) and the disturbance (10 s): the claim's window.
         quiet = (trace.t >= 8.0) & (trace.t < 10.0)
+        if not quiet.any():
+            rows.append(_row('formation centre converges to r(t) (Fig. 8)', 'within 8 s',
+                             'not reached: the run ends before 8 s', None, command))
+            return rows
         worst = float(np.nanmax(err[quiet]))
         ok = worst <= 0.02 * float(err[0])
         rows.append(_row('formation centre converges to r(t) (Fig. 8)', 'within 8 s',
