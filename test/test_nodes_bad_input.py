@@ -22,6 +22,19 @@ def _start(group, exe, args, env, tmp_path):
                        log_path=tmp_path / f'{exe}.log')
 
 
+def _joint_state(frame, values, stamp, names):
+    """Return a JointState as a neighbour would send it (stamp: wall time, default now)."""
+    from sensor_msgs.msg import JointState     # ROS only where the ROS tests run
+    msg = JointState()
+    now = time.time() if stamp is None else stamp
+    msg.header.stamp.sec = int(now)
+    msg.header.stamp.nanosec = int((now % 1) * 1e9)
+    msg.header.frame_id = frame
+    msg.position = [float(v) for v in values]
+    msg.name = names
+    return msg
+
+
 def test_bad_scenario_exits_2_with_one_line(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(EXAMPLE1.read_text().replace('count: 4', 'count: 4\n  colour: red', 1))
@@ -104,14 +117,8 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
         assert _spin_until(executor, lambda: len(telemetry) > 5, 20)
 
         def sample(frame='agent_4', values=(0.0, 0.0, 0.0, 0.0), stamp=None, names=None):
-            msg = JointState()
-            now = time.time() if stamp is None else stamp
-            msg.header.stamp.sec = int(now)
-            msg.header.stamp.nanosec = int((now % 1) * 1e9)
-            msg.header.frame_id = frame
-            msg.position = [float(v) for v in values]
-            msg.name = names or [f'out.{k}' for k in range(len(values))]
-            return msg
+            return _joint_state(frame, values, stamp, names or
+                                [f'out.{k}' for k in range(len(values))])
         for msg in (sample(frame='agent_7'), sample(frame='intruder'),
                     sample(values=(0.0, 1.0)), sample(values=(0.0, math.nan, 0.0, 0.0)),
                     sample(stamp=time.time() + 30.0), sample(stamp=time.time() - 5.0),
@@ -210,14 +217,8 @@ def test_agent_drops_and_counts_bad_physics_messages(ros_node, tmp_path):
         assert _spin_until(executor, lambda: len(telemetry) > 5, 20)
 
         def state(frame='agent_2', values=(0.0, 0.0, 0.0, 0.0), stamp=None, names=None):
-            msg = JointState()
-            now = time.time() if stamp is None else stamp
-            msg.header.stamp.sec = int(now)
-            msg.header.stamp.nanosec = int((now % 1) * 1e9)
-            msg.header.frame_id = frame
-            msg.position = [float(v) for v in values]
-            msg.name = names or [f'x.{k}' for k in range(len(values))]
-            return msg
+            return _joint_state(frame, values, stamp, names or
+                                [f'x.{k}' for k in range(len(values))])
         for msg in (state(frame='agent_3'), state(values=(0.0, 1.0)),
                     state(values=(0.0, math.nan, 0.0, 0.0)), state(stamp=time.time() + 30.0),
                     state(names=['a', 'b', 'c', 'd']), state(values=(math.inf,) * 4)):

@@ -31,6 +31,7 @@ from typing import Mapping, Sequence
 import warnings
 
 from ft_formation.core import metrics
+from ft_formation.report.plot import save_figure
 import numpy as np
 
 __all__ = [
@@ -519,12 +520,7 @@ def _facts_lines(facts: Mapping[str, dict], labels: Sequence[str]) -> list[str]:
 
 # ----------------------------------------------------------------------- figures
 def _figure(path: Path, draw, size) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=size, dpi=110, layout='constrained')
-    FigureCanvasAgg(fig)
-    draw(fig)
-    fig.savefig(path)
+    save_figure(path, draw, size, dpi=110, constrained=True)
 
 
 def _faulty_pairs(traces) -> list[tuple[int, int]]:

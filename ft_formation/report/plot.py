@@ -141,6 +141,34 @@ def _faults(ax, trace, pairs, colours) -> None:
     ax.legend(fontsize=7, loc='best', ncol=2)
 
 
+def save_figure(path, draw, size=(12, 7), dpi: int = 100, constrained: bool = False) -> None:
+    """
+    Draw one figure off-screen (Agg) with ``draw(fig)`` and write it to ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (PNG).
+    draw : callable
+        Called with the ``matplotlib.figure.Figure``.
+    size : (float, float)
+        Figure size (inches).
+    dpi : int
+        Resolution.
+    constrained : bool
+        Constrained layout instead of ``tight_layout`` after drawing.
+
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=size, dpi=dpi, layout='constrained' if constrained else None)
+    FigureCanvasAgg(fig)
+    draw(fig)
+    if not constrained:
+        fig.tight_layout()
+    fig.savefig(path)
+
+
 def plot_run(trace, path_png, title: str | None = None,
              position_index=None) -> Path:
     """

@@ -18,6 +18,7 @@ from pathlib import Path
 from ft_formation.core import metrics
 from ft_formation.core.engine import simulate
 from ft_formation.core.faults import fault_from_spec
+from ft_formation.report.plot import save_figure
 import numpy as np
 
 
@@ -100,13 +101,7 @@ def effectiveness_series(scenario, t: np.ndarray) -> dict:
 
 
 def _figure(path, draw, size=(12, 7)):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=size, dpi=100)
-    FigureCanvasAgg(fig)
-    draw(fig)
-    fig.tight_layout()
-    fig.savefig(path)
+    save_figure(path, draw, size)
 
 
 def draw_figures(scenario, trace, out: Path) -> list[str]:

@@ -47,6 +47,7 @@ import re
 import warnings
 
 from ft_formation.core import metrics
+from ft_formation.report.plot import save_figure
 import numpy as np
 
 #: The four runs of a case, in report order.
@@ -831,13 +832,7 @@ def claims_rows(case: int, data: dict, facts: dict, command: str) -> list:
 
 # ---------------------------------------------------------------------- figures
 def _figure(path, draw, size=(12, 7)):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=size, dpi=100)
-    FigureCanvasAgg(fig)
-    draw(fig)
-    fig.tight_layout()
-    fig.savefig(path)
+    save_figure(path, draw, size)
 
 
 def _switch_lines(ax, case, t_end):
