@@ -104,6 +104,10 @@ def cmd_reproduce(args) -> int:
     """
     from ft_formation.core.engine import simulate
     from ft_formation.report.seed000 import write_report
+    for item in (args.bag.split(',') if args.bag else []):
+        path = item.split('=', 1)[-1]
+        if not Path(path).exists():
+            raise ConfigError('--bag', f'{path}: no such bag', args.scenario)
     scenario = _load(args.scenario)
     if scenario.controller.kind.startswith('seed004'):
         from ft_formation.report import seed004
@@ -353,7 +357,8 @@ def main(argv=None) -> int:
         print(f'error: {err}', file=sys.stderr)
         return 2
     except FileNotFoundError as err:
-        print(f'error: {err.filename}: file not found', file=sys.stderr)
+        what = err.filename or ' '.join(str(a) for a in err.args) or 'a file'
+        print(f'error: {what}: file not found', file=sys.stderr)
         return 2
 
 

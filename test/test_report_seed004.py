@@ -257,6 +257,10 @@ def test_cli_reproduce_dispatches_to_the_case_report(tmp_path, capsys):
     assert text.startswith('# Seed 004, Case 1')
     assert (tmp_path / 'fig4_faults.png').exists()
     rc = cli.main(['reproduce', str(PARAMS / 'seed004_case1_verified.yaml'), '--duration',
-                   '9', '--out', str(tmp_path), '--bag', 'bogus=x'])
+                   '9', '--out', str(tmp_path), '--bag', f'bogus={tmp_path}'])
     assert rc == 2
     assert '--bag' in capsys.readouterr().err
+    rc = cli.main(['reproduce', str(PARAMS / 'seed004_case1_verified.yaml'), '--duration',
+                   '9', '--out', str(tmp_path), '--bag', f'printed={tmp_path / "none"}'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and 'no such bag' in err[0]
