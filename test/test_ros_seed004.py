@@ -15,6 +15,7 @@ import subprocess
 import warnings
 
 from ft_formation.launch_util import isolated_ros_env
+from ft_formation.report.bag import last_agent_diagnostics
 import numpy as np
 import pytest
 
@@ -70,22 +71,6 @@ def ros_trace(ros_run, scenario):
 def offline_trace(scenario):
     from ft_formation.core.engine import simulate
     return simulate(scenario)
-
-
-def _last_agent_diagnostics(bag):
-    """Return ``{agent id: {key: value}}`` of each agent's last /diagnostics status."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import get_typestore, Stores
-    out = {}
-    store = get_typestore(Stores.ROS2_JAZZY)
-    with AnyReader([Path(bag)], default_typestore=store) as reader:
-        conns = [c for c in reader.connections if c.topic == '/diagnostics']
-        for conn, _, raw in reader.messages(connections=conns):
-            for status in reader.deserialize(raw, conn.msgtype).status:
-                if str(status.hardware_id).startswith('agent_'):
-                    agent = int(str(status.hardware_id).split('_')[1])
-                    out[agent] = {kv.key: kv.value for kv in status.values}
-    return out
 
 
 def test_physics_state_topics_recorded(ros_run, scenario):
@@ -161,7 +146,7 @@ def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
 
 def test_physics_counters_on_diagnostics(ros_run, scenario):
     """Each agent counts its physics inputs; nothing was dropped."""
-    diags = _last_agent_diagnostics(ros_run / 'bag')
+    diags = last_agent_diagnostics(ros_run / 'bag')
     ticks = int(round(scenario.duration / scenario.dt)) + 1
     for i in range(1, scenario.n_agents + 1):
         values = diags[i]

@@ -35,6 +35,20 @@ def _reader(bag_dir):
     return AnyReader([Path(bag_dir)], default_typestore=_typestore())
 
 
+def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
+    """Return ``{agent id: {key: value}}`` of each agent's last ``/diagnostics`` status."""
+    out = {}
+    with _reader(bag_dir) as reader:
+        conns = [c for c in reader.connections if c.topic == schemas.topic('diagnostics')]
+        for conn, _, raw in reader.messages(connections=conns):
+            for status in reader.deserialize(raw, conn.msgtype).status:
+                hardware = str(status.hardware_id)
+                if hardware.startswith('agent_'):
+                    out[int(hardware.split('_')[1])] = {str(kv.key): str(kv.value)
+                                                        for kv in status.values}
+    return out
+
+
 def topic_counts(bag_dir) -> dict[str, int]:
     """
     Return the number of messages per topic of a bag.

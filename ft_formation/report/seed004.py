@@ -451,18 +451,9 @@ def physics_counters(bag_dir) -> dict:
     lag) over the agents and their coupled agents. ``{}`` when the bag has none or cannot
     be read (the report then leaves the row out).
     """
+    from ft_formation.report.bag import last_agent_diagnostics
     try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import get_typestore, Stores
-        last = {}
-        store = get_typestore(Stores.ROS2_JAZZY)
-        with AnyReader([Path(bag_dir)], default_typestore=store) as reader:
-            conns = [c for c in reader.connections if c.topic == '/diagnostics']
-            for conn, _, raw in reader.messages(connections=conns):
-                for status in reader.deserialize(raw, conn.msgtype).status:
-                    if str(status.hardware_id).startswith('agent_'):
-                        last[str(status.hardware_id)] = {str(kv.key): str(kv.value)
-                                                         for kv in status.values}
+        last = last_agent_diagnostics(bag_dir)
     except Exception:  # noqa: BLE001 - a report row, never fatal
         return {}
     out = {'used': 0, 'late': 0, 'max_lag_ticks': 0}
