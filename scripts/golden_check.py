@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""
+Golden check: every scenario runs offline to the summary it gave before a refactor.
+
+``python scripts/golden_check.py`` runs each scenario listed in ``test/golden/summaries.json``
+through the offline engine, computes its ``summary.json`` numbers (``metrics.summarize``,
+no figure) and compares every number with the recorded one: ``|a - b| <= tol * max(1, |b|)``
+with ``tol = 1e-9``. Exit 0 when all agree, 1 with one line per difference.
+
+``--record`` runs every scenario under ``params/`` and writes the file anew: do it only for
+a change that is MEANT to change results, and say so in the commit. A scenario whose file
+moves keeps its record: the ``path`` of its entry is updated, its numbers are not.
+
+Keys that are not results are left out: wall-clock times and file paths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+import sys
+
+REPO = Path(__file__).resolve().parents[1]
+GOLDEN = REPO / 'test' / 'golden' / 'summaries.json'
+TOLERANCE = 1e-9
+IGNORED = {'wall_time_s', 'files', 'scenario'}
+
+
+def flatten(value, prefix: str = '') -> dict:
+    """Return ``{dotted.key: leaf}`` of the numbers, booleans and nulls of a summary."""
+    out = {}
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if key in IGNORED:
+                continue
+            out.update(flatten(item, f'{prefix}.{key}' if prefix else str(key)))
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            out.update(flatten(item, f'{prefix}[{i}]'))
+    elif value is None or isinstance(value, (bool, int, float)):
+        out[prefix] = value
+    return out
+
+
+def compare(recorded: dict, current: dict, tol: float = TOLERANCE) -> list:
+    """
+    Return one line per difference between two flattened summaries (empty: they agree).
+
+    A key present on one side only is a difference; so is ``None`` against a number, and a
+    boolean against anything but the same boolean.
+    """
+    lines = []
+    for key in sorted(set(recorded) | set(current)):
+        if key not in current:
+            lines.append(f'{key}: missing now (was {recorded[key]!r})')
+            continue
+        if key not in recorded:
+            lines.append(f'{key}: new ({current[key]!r})')
+            continue
+        a, b = current[key], recorded[key]
+        if isinstance(a, bool) or isinstance(b, bool) or a is None or b is None:
+            if a != b or type(a) is not type(b):
+                lines.append(f'{key}: {a!r} (recorded {b!r})')
+            continue
+        if math.isnan(a) and math.isnan(b):
+            continue
+        if not abs(a - b) <= tol * max(1.0, abs(b)):
+            lines.append(f'{key}: {a!r} (recorded {b!r}, diff {a - b:.3g})')
+    return lines
+
+
+def summary_of(path: Path) -> dict:
+    """Run a scenario file offline and return its flattened summary."""
+    from ft_formation.core import metrics
+    from ft_formation.core.engine import simulate
+    from ft_formation.core.scenario import load_scenario
+    scenario = load_scenario(path)
+    model = scenario.link.delay_model()
+    trace = simulate(scenario)
+    summary = metrics.jsonable(metrics.summarize(
+        trace, tau=lambda stamp: model.delay(stamp, 0.0)))
+    return flatten(summary)
+
+
+def record(paths) -> dict:
+    """Return the golden record of the given scenario files (keys: file stems)."""
+    entries = {}
+    for path in paths:
+        print(f'recording {path.relative_to(REPO)}', flush=True)
+        entries[path.stem] = {'path': str(path.relative_to(REPO)), 'summary': summary_of(path)}
+    return entries
+
+
+def check(golden: dict, only=None) -> list:
+    """Return the difference lines of every recorded scenario (or those in ``only``)."""
+    problems = []
+    for name, entry in sorted(golden.items()):
+        if only and name not in only:
+            continue
+        path = REPO / entry['path']
+        if not path.is_file():
+            problems.append(f'{name}: scenario file {entry["path"]} is gone')
+            continue
+        diff = compare(entry['summary'], summary_of(path))
+        print(f'{name}: {"ok" if not diff else f"{len(diff)} differences"}', flush=True)
+        problems += [f'{name}: {line}' for line in diff]
+    return problems
+
+
+def main(argv=None) -> int:
+    """Run the check (or ``--record``); exit 0 when every number agrees."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--record', action='store_true',
+                        help='write the record anew from params/*.yaml')
+    parser.add_argument('names', nargs='*', help='check only these scenarios')
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(REPO))
+    if args.record:
+        GOLDEN.parent.mkdir(parents=True, exist_ok=True)
+        entries = record(sorted((REPO / 'params').glob('*.yaml')))
+        GOLDEN.write_text(json.dumps(entries, indent=1, sort_keys=True) + '\n',
+                          encoding='utf-8')
+        print(f'wrote {GOLDEN.relative_to(REPO)} ({len(entries)} scenarios)')
+        return 0
+    golden = json.loads(GOLDEN.read_text(encoding='utf-8'))
+    problems = check(golden, only=set(args.names))
+    for line in problems[:200]:
+        print(line)
+    if problems:
+        print(f'golden check: {len(problems)} differences')
+        return 1
+    print(f'golden check: all numbers agree within {TOLERANCE:g}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
