@@ -17,7 +17,8 @@
 #      hash is kept in .venv/.ft_requirements.sha256;
 #   3. colcon build of this repository into $REPO/.ws/{build,install,log} when any file
 #      of the package changed (name, size and mtime of every file; stamp in .ws/);
-#   4. exports: FT_FORMATION_ROS, FT_REPO, FT_VENV, FT_WS, VIRTUAL_ENV, PATH with
+#   4. the wrapper .venv/bin/ft-formation, which execs the installed console script;
+#   5. exports: FT_FORMATION_ROS, FT_REPO, FT_VENV, FT_WS, VIRTUAL_ENV, PATH with
 #      .venv/bin first, and the install's local_setup.bash sourced (AMENT_PREFIX_PATH,
 #      PYTHONPATH). They last only when this file is sourced.
 #
@@ -192,6 +193,23 @@ _ft_setup_work() (
         say "colcon build: done in $(since "$t0") -> $ws/install"
     else
         say "colcon build: up to date"
+    fi
+
+    # 4. the `ft-formation` command on PATH: a two-line wrapper in .venv/bin that execs
+    # the console script colcon installed under lib/ft_formation (the file `ros2 run
+    # ft_formation ft-formation` starts, so both ways run the same code). Chosen over
+    # putting lib/ft_formation itself on PATH, which would also expose `agent`,
+    # `recorder`, ... under generic names, and over a pip editable install, which would
+    # install every console script into the venv and a second copy of the package
+    # metadata beside colcon's. Like `ros2 run`, it needs the environment this file
+    # exports (PYTHONPATH from the install's local_setup.bash).
+    wrapper="$venv/bin/ft-formation"
+    target="$ws/install/ft_formation/lib/ft_formation/ft-formation"
+    wrapper_text=$(printf '#!/bin/sh\n# Made by scripts/setup.sh: the colcon-installed ft-formation.\nexec "%s" "$@"\n' "$target")
+    if [ "$(cat "$wrapper" 2>/dev/null || true)" != "$wrapper_text" ] || [ ! -x "$wrapper" ]; then
+        printf '%s\n' "$wrapper_text" >"$wrapper.new" && chmod 755 "$wrapper.new" \
+            && mv "$wrapper.new" "$wrapper" || fail "writing $wrapper"
+        say "ft-formation: $wrapper -> $target"
     fi
 )
 
