@@ -109,8 +109,8 @@ def cmd_reproduce(args) -> int:
         if not Path(path).exists():
             raise ConfigError('--bag', f'{path}: no such bag', args.scenario)
     scenario = _load(args.scenario)
-    if scenario.controller.kind.startswith('seed004'):
-        from ft_formation.report import seed004
+    from ft_formation.report import seed004
+    if seed004.handles(scenario):
         path = seed004.reproduce(args.scenario, out=args.out, bags=args.bag,
                                  duration=args.duration, design=not args.no_design,
                                  solve=args.search, certify=not args.no_verify,

@@ -134,6 +134,6 @@ observer:
   meas_noise: 1.0e-6
 
 controller:
-  type: seed000                   # seed 000, Eq. (7) with psi from Eq. (14)
+  type: delayed_consensus_tracker  # Eq. (7) with psi from Eq. (14) of seed 000
   fault_on_feedforward: true      # the fault also scales psi (a real actuator has no bypass)
   gains: {design: default}        # designed for effectiveness >= 0.4 (the worst fault)

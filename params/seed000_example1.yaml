@@ -96,7 +96,7 @@ observer:
   compensate: false
 
 controller:
-  type: seed000
+  type: delayed_consensus_tracker
   # Eq. (7) literally: u^F = F~ u + psi, psi bypasses the fault (irrelevant without faults).
   fault_on_feedforward: false
   gains:

@@ -133,7 +133,7 @@ observer:
   compensate: false
 
 controller:
-  type: seed000
+  type: delayed_consensus_tracker
   # Eq. (7) literally: u^F = F~ u + psi, psi bypasses the actuator fault.
   fault_on_feedforward: false
   # CHOICE: the paper reports no Example 2 gains. Default design (LQR, checked at every

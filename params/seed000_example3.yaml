@@ -198,7 +198,7 @@ observer:
   compensate: false
 
 controller:
-  type: seed000
+  type: delayed_consensus_tracker
   # Eq. (7) literally: u^F = F~ u + psi, psi bypasses the actuator fault.
   fault_on_feedforward: false
   # The paper's printed Theorem 3 gains (notes Sec. 7 table), one pair per mode, each

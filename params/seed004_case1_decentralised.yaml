@@ -76,7 +76,7 @@ observer:
   compensate: true    # -K_f f_hat of Eq. (12)
 
 controller:
-  type: seed004_decentralised     # ref. [15]: u_i = -K_x x_hat_i - K_f f_hat_i
+  type: decentralised_ftc  # ref. [15]: u_i = -K_x x_hat_i - K_f f_hat_i
   gains:
     Kx: [[0.0344, 0.1587, 0.0516, -0.3533, 3.4160, 0.3700],
          [-0.5903, -0.1130, -0.5768, -0.8790, -3.1430, 0.0057],

@@ -111,7 +111,7 @@ observer:
   compensate: true    # -K_f f_hat of Eq. (12)
 
 controller:
-  type: seed004_constant
+  type: output_coupled_constant
   g: 1.0              # 5.1.5
   gains:
     Kx: [[0.0344, 0.1587, 0.0516, -0.3533, 3.4160, 0.3700],

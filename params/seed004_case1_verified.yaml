@@ -90,7 +90,7 @@ observer:
   compensate: true    # -K_f f_hat of Eq. (12)
 
 controller:
-  type: seed004_constant
+  type: output_coupled_constant
   g: 1.0              # 5.1.5
   gains: {file: gains/seed004_case1_verified.yaml}   # K_x, K_g of the verified design
 

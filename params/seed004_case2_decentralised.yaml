@@ -77,6 +77,6 @@ observer:
   compensate: true  # -K_f f_hat of Eq. (21)
 
 controller:
-  type: seed004_decentralised     # ref. [15]: u_i = -K_x x_hat_i - K_f f_hat_i
+  type: decentralised_ftc  # ref. [15]: u_i = -K_x x_hat_i - K_f f_hat_i
   gains:
     Kx: [[0.2097, 0.0856, 1.9222, -0.6742]]

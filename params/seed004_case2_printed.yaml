@@ -112,7 +112,7 @@ observer:
   compensate: true  # -K_f f_hat of Eq. (21)
 
 controller:
-  type: seed004_adaptive
+  type: output_coupled_adaptive
   tau: 1.0          # CHOICE: tau_i (not given)
   d0: 1.0           # CHOICE: d_i(0) (not given)
   gains:

@@ -89,7 +89,7 @@ def test_design_seed004_verified_case1_writes_certified_gains(tmp_path, capsys):
     data['observer']['file'] = str(out)
     data['controller']['gains']['file'] = str(out)
     path.write_text(yaml.safe_dump(data))
-    assert load_scenario(path).controller.kind == 'seed004_constant'
+    assert load_scenario(path).controller.kind == 'output_coupled_constant'
 
 
 @pytest.mark.parametrize('method,cause', [

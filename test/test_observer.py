@@ -1,6 +1,6 @@
 """Tests of the observer slot: extended-state Kalman observer, pass-through, registry."""
 
-from ft_formation.core.controller import FormationController
+from ft_formation.core.controllers.delayed_consensus_tracker import FormationController
 from ft_formation.core.errors import GainError
 from ft_formation.core.observer import (
     ExtendedStateObserver, make_observer, Observer, observer_kinds, PassThroughObserver,

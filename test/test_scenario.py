@@ -4,7 +4,7 @@ import copy
 from pathlib import Path
 
 from ft_formation.core.channel import Link
-from ft_formation.core.controller import feasibility_residual
+from ft_formation.core.controllers.delayed_consensus_tracker import feasibility_residual
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.expr import VectorFunction
 from ft_formation.core.graph import Graph
@@ -69,7 +69,7 @@ def test_default_loads():
     assert [f['agent'] for f in sc.faults] == [2, 5, 3]          # kept 1-based
     assert sc.observer.kind == 'eso' and sc.observer.compensate
     ctrl = sc.controller
-    assert ctrl.kind == 'seed000' and ctrl.gains_source == 'default_design'
+    assert ctrl.kind == 'delayed_consensus_tracker' and ctrl.gains_source == 'default_design'
     assert len(ctrl.K1) == 3 and ctrl.K1[0].shape == (2, 4)
     assert ctrl.check['worst'] < 0
     assert ctrl.check['effectiveness_vertices'][:2] == [1.0, 0.4]
@@ -681,12 +681,13 @@ def quiet():
 
 def test_seed004_cases_load(quiet):
     """The four seed 004 files load; printed gains give Hurwitz loops; sizes as printed."""
-    for name, kind in (('case1_printed', 'seed004_constant'),
-                       ('case1_decentralised', 'seed004_decentralised'),
-                       ('case2_printed', 'seed004_adaptive'),
-                       ('case2_decentralised', 'seed004_decentralised')):
+    for name, kind in (('case1_printed', 'output_coupled_constant'),
+                       ('case1_decentralised', 'decentralised_ftc'),
+                       ('case2_printed', 'output_coupled_adaptive'),
+                       ('case2_decentralised', 'decentralised_ftc')):
         sc = load_scenario(PARAMS / f'seed004_{name}.yaml')
-        assert sc.controller.kind == kind and sc.controller.is_seed004
+        assert sc.controller.kind == kind and sc.controller.law in ('constant', 'adaptive',
+                                                                    'decentralised')
         assert sc.controller.check['hurwitz'], name
         assert sc.observer.kind == 'uio'
     c1 = load_scenario(CASE1)
@@ -719,18 +720,18 @@ def _case(path=CASE2):
     (lambda d: d['controller'].update(d0='x'), 'controller.d0', 'expected a number'),
     (lambda d: d['controller'].update(g=1.0), 'controller.g', 'unknown key'),
     (lambda d: d['controller'].update(type='seed004_other'), 'controller.type',
-     'unknown value'),
+     "unknown controller 'seed004_other'; expected one of"),
     (lambda d: d['controller'].update(fault_on_feedforward=True),
      'controller.fault_on_feedforward', 'unknown key'),
     (lambda d: d['observer'].update(type='eso', design=None) or d['observer'].pop('design'),
-     'observer.type', 'needs the UIO'),
+     'observer.type', 'needs an observer that estimates the fault'),
     (lambda d: d['graphs']['modes'][0].update(edges=[[1, 2], [2, 1], [1, 3], [3, 1],
                                                      [2, 3]]),
      'graphs.modes[1]', 'undirected'),
     (lambda d: d['formation'].update(offsets=[0, 0, 0, 'sin(t)']), 'formation.offsets',
-     'must be 0 for seed 004'),
+     'must be 0 for output_coupled_adaptive'),
     (lambda d: d['formation'].update(reference=[0.1, 0, 0, 0]), 'formation.reference',
-     'must be 0 for seed 004'),
+     'must be 0 for output_coupled_adaptive'),
     (lambda d: d['interaction'].update(state=5), 'interaction.state', 'must be <= 4'),
     (lambda d: d['interaction'].update(row=0), 'interaction.row', 'must be >= 1'),
     (lambda d: d['interaction'].update(type='spring'), 'interaction.type', 'unknown value'),
@@ -766,8 +767,7 @@ def test_seed004_constant_bad_g_and_kg(tmp_path, quiet):
 def test_seed000_still_requires_full_rank_b(tmp_path):
     """Only seed 004 controllers accept a rank-deficient B (Case 1); seed 000 does not."""
     data = _case(CASE1)
-    data['controller'] = {'type': 'seed000'}
-    data['observer'] = {'type': 'none'}
+    data['controller'] = {'type': 'delayed_consensus_tracker'}   # Case 1's UIO kept
     _fails(_write(tmp_path, data), 'agents.model.B', 'full column rank')
 
 

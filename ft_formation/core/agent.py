@@ -2,16 +2,16 @@
 One agent's control period, shared by the ROS agent node and the offline engine.
 
 The order of one period follows DESIGN.md: inbox (link model), measurement, observer
-update, controller (seed 000, Eq. (7) with the feed-forward of Eq. (14) and the observer's
-fault compensation; or one of seed 004's laws, ``core/ftc.py``), actuator fault, plant
-step (with seed 004's physical interaction term from the coupled agents' true states,
-``core/interaction.py``), and the sample neighbours need.
+update, controller, allocation, actuator fault, plant step (with the physical
+interaction term from the coupled agents' true states, ``core/interaction.py``), and the
+sample neighbours need. Observer, controller, allocator and vehicle are the methods the
+scenario names, built through their slots (``core/registry.py``); this module names
+none of them.
 
-What neighbours get (the ``out`` payload of ``msg_schemas/agent_output.yaml``): seed
-000's ``xi_i = x_hat_i - h_i`` (``n`` entries); for seed 004 the measured output
-``y_i = C x_i`` (``p`` entries: seed 004 exchanges relative OUTPUTS of the true plant,
-Sec. IV). Either way the receiver pairs a neighbour's sample stamped ``s`` with its own
-payload at the same stamp ``s`` (its own history).
+What neighbours get (the ``out`` payload of ``msg_schemas/agent_output.yaml``) is the
+controller's :meth:`~ft_formation.core.controllers.base.Controller.payload`; the
+receiver pairs a neighbour's sample stamped ``s`` with its own payload at the same
+stamp ``s`` (its own history).
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ft_formation import schemas
-from ft_formation.core.controller import FormationController
+from ft_formation.core.controllers.base import AgentContext, ControlInput
 from ft_formation.core.faults import ActuatorFaults, fault_from_spec
-from ft_formation.core.ftc import Seed004Controller
 from ft_formation.core.interaction import PhysicsInbox
 from ft_formation.core.observer import make_observer
-from ft_formation.core.plant import LinearPlant
+from ft_formation.core.registry import lookup
+from ft_formation.core.vehicles import VehicleContext
 import numpy as np
 
 
@@ -40,8 +40,7 @@ class StepResult:
     t : float
         Scenario time of the measurement (the stamp of ``output``).
     output : ndarray
-        What neighbours need at ``t``: ``xi_i = x_hat_i - h_i`` for seed 000's Eq. (7),
-        ``y_i = C x_i`` for seed 004.
+        What neighbours need at ``t``: the controller's payload.
     telemetry_names, telemetry_values : list of str, ndarray
         The labelled telemetry vector of ``msg_schemas/agent_telemetry.yaml``.
     state_after : ndarray
@@ -79,32 +78,23 @@ class AgentCore:
         self.dt = scenario.dt
         self.n, self.q = model.n, model.q
         self.interaction = getattr(scenario, 'interaction', None)
-        self.plant = LinearPlant(model.A, model.B, model.C, model.Cy,
-                                 x0=scenario.x0[self.index], dt=self.dt,
-                                 delta_A=model.delta_A,
-                                 interaction=self.interaction is not None)
+        self.plant = lookup('vehicle', model.kind, 'agents.model.type').build(
+            model, VehicleContext(scenario.x0[self.index], self.dt,
+                                  self.interaction is not None))
         obs = scenario.observer
         self.observer = make_observer(obs.kind, model.A, model.B, model.Cy, self.dt,
                                       **obs.params)
         self.observer.reset(np.array(scenario.x0[self.index], dtype=float))
+        self.offset = scenario.offsets[self.index]
+        self.reference = scenario.reference
         ctrl = scenario.controller
-        self.seed004 = ctrl.kind != 'seed000'
-        if self.seed004:
-            # Seed 004, Eqs. (12) / (21)-(22): K_f = B^+ F with the UIO's fault matrix F.
-            fault_matrix = obs.params.get('F', model.B)
-            self.controller = Seed004Controller(
-                ctrl.kind, model.B, fault_matrix, ctrl.Kx,
-                Kg=ctrl.Kc if ctrl.kind == 'seed004_constant' else None,
-                Ld=ctrl.Kc if ctrl.kind == 'seed004_adaptive' else None, Xi=ctrl.Xi,
-                g=ctrl.g if ctrl.g > 0 else 1.0,
-                tau=ctrl.tau[self.index] if ctrl.tau else 1.0,
-                d0=ctrl.d0[self.index] if ctrl.d0 else 1.0, dt=self.dt,
-                compensate=obs.compensate)
-        else:
-            self.controller = FormationController(model.A, model.B, ctrl.K1, ctrl.K2,
-                                                  compensate=obs.compensate)
-        self.fault_on_feedforward = bool(ctrl.fault_on_feedforward)
-        self.out_size = model.p if self.seed004 else self.n
+        self.controller = lookup('controller', ctrl.kind, 'controller.type').build(
+            ctrl, AgentContext(self.index, scenario.n_agents, self.dt, model, self.observer,
+                               obs.params, obs.compensate, self.offset, self.reference))
+        alloc = scenario.allocator
+        self.allocator = lookup('allocator', alloc.kind, 'allocator.type').build(
+            alloc.settings, None)
+        self.out_size = self.controller.payload_size
         # Physics (seed 004, Eq. (1)): the true states of the physically coupled agents.
         self.physics = None
         if self.interaction is not None:
@@ -113,15 +103,13 @@ class AgentCore:
                                         self.dt)
         self.faults = ActuatorFaults(self.q)
         self.set_faults([s for s in scenario.faults if int(s['agent']) == self.agent_id])
-        self.offset = scenario.offsets[self.index]
-        self.reference = scenario.reference
         self.disturbance = (scenario.disturbance[self.index]
                             if scenario.disturbance is not None else None)
         # The receiver owns the link model of every possible in-neighbour (DESIGN.md:
         # delay measured from the sender's stamp, loss, hold-last).
         self.links = {j: scenario.link.make_link(j, self.index, scenario.seed)
                       for j in range(scenario.n_agents) if j != self.index}
-        # Own payload history by tick (xi for seed 000, y for seed 004): the neighbour
+        # Own payload history by tick (the controller's payload): the neighbour
         # term pairs the neighbour's sample at stamp s with the own value at s.
         max_age = scenario.link.max_age or (scenario.link.max_delay() + 1.0)
         self._history_len = int(np.ceil((max_age + scenario.link.max_delay()) / self.dt)) + 4
@@ -186,9 +174,8 @@ class AgentCore:
             self.observer.update(self._u_prev, y)
         x_hat = np.asarray(self.observer.x_hat, dtype=float)
         f_hat = np.asarray(self.observer.f_hat, dtype=float)
-        h = self.offset(t)
-        r = self.reference(t)
-        payload = y if self.seed004 else x_hat - h
+        inp = ControlInput(t, self.mode, y, x_hat, f_hat, self.offset(t), self.reference(t))
+        payload = self.controller.payload(inp)
         self._history[k % self._history_len] = payload
         consensus, used = [], {}
         for j, a_ij in self.in_neighbours():
@@ -202,45 +189,30 @@ class AgentCore:
             used[j + 1] = sample.stamp
         x = self.plant.x.copy()
         xi_phys = self._interaction_term(k, x)
-        if self.seed004:
-            coupling = self.controller.coupling
-            u_cmd = self.controller.command(x_hat, self._f_hat_paper(), consensus)
-            u = self.faults.apply(u_cmd, t)
-            self.controller.advance(consensus)
-        else:
-            coupling = 1.0
-            u_cmd, u = self._seed000_command(t, x_hat, h, r, consensus, f_hat)
+        coupling = self.controller.coupling
+        v, bypass = self.controller.command(inp, consensus)
+        u_cmd = self.allocator.allocate(v, t)
+        u = self.faults.apply(u_cmd, t)
+        if bypass is not None:
+            # A part of the command that passes beside the actuator faults (the tracker's
+            # literal reading of Eq. (7) for psi_i).
+            bypass = self.allocator.allocate(bypass, t)
+            u_cmd = u_cmd + bypass
+            u = u + bypass
+        self.controller.advance(inp, consensus)
         w = self.disturbance(t) if self.disturbance is not None else None
         self.plant.step(u, w, xi=xi_phys if self.physics is not None else None)
         self._u_prev = u_cmd
         self.tick = k + 1
-        names, values = self._telemetry(k, x, x_hat, h, r, u_cmd, u, f_hat, coupling, xi_phys,
-                                        used)
+        names, values = self._telemetry(k, x, x_hat, inp.h, inp.r, u_cmd, u, f_hat, coupling,
+                                        xi_phys, used)
         return StepResult(k, t, payload, names, values, self.plant.x.copy())
 
-    def _f_hat_paper(self):
-        """Return the UIO's estimate of the paper's fault ``f`` (coordinates of ``F``)."""
-        return getattr(self.observer, 'f_hat_paper', None)
-
     def _interaction_term(self, k: int, x: np.ndarray) -> np.ndarray:
-        """Return ``xi_i`` of seed 004, Eq. (1), from the true states in use at tick k."""
+        """Return the interaction term ``xi_i`` (``core/interaction.py``) at tick k."""
         if self.physics is None:
             return np.zeros(self.n)
         return self.interaction.term(self.index, x, self.physics.states_at(k))
-
-    def _seed000_command(self, t, x_hat, h, r, consensus, f_hat):
-        """Return ``(u_cmd, u)`` of seed 000, Eq. (7), before and after the faults."""
-        psi = self.controller.psi(h, self.offset.derivative(t), r, self.reference.derivative(t))
-        if self.fault_on_feedforward:
-            u_cmd = self.controller.command(self.mode, x_hat - h - r, consensus, psi, f_hat)
-            u = self.faults.apply(u_cmd, t)
-        else:
-            # Seed 000, Eq. (7) literally: psi_i bypasses the actuator fault.
-            u_fb = self.controller.command(self.mode, x_hat - h - r, consensus,
-                                           np.zeros(self.q), f_hat)
-            u_cmd = u_fb + psi
-            u = self.faults.apply(u_fb, t) + psi
-        return u_cmd, u
 
     def _own_xi(self, stamp: float):
         """Return this agent's own payload at a neighbour's stamp (tick-aligned), or None."""

@@ -28,6 +28,7 @@ from typing import Any, Callable, Protocol, runtime_checkable
 from filterpy.kalman import KalmanFilter
 from ft_formation.core.errors import GainError
 from ft_formation.core.plant import as_matrix, zoh_discretise
+from ft_formation.core.registry import lookup, Method, names, register
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
@@ -399,23 +400,27 @@ class PassThroughObserver:
 
 ObserverFactory = Callable[..., Observer]
 
-_REGISTRY: dict[str, ObserverFactory] = {}
 
-
-def register_observer(kind: str, factory: ObserverFactory, replace: bool = False) -> None:
+def register_observer(kind: str, factory: ObserverFactory, replace: bool = False,
+                      summary: str = '', traits: dict | None = None) -> None:
     """
-    Register ``factory`` under ``kind`` for :func:`make_observer`.
+    Register ``factory`` in the observer slot (``core/registry.py``) under ``kind``.
 
     Parameters
     ----------
     kind : str
-        Registry key, e.g. ``'uio'``.
+        The method name, e.g. ``'uio'``.
     factory : callable
         Called as ``factory(A, B, Cy, dt, **params)``; must return an :class:`Observer`.
         Its keyword parameters beyond ``A, B, Cy, dt`` are the accepted ``params``
-        (unless it takes ``**kwargs``).
+        (its parameter schema, unless it takes ``**kwargs``).
     replace : bool
         Allow overwriting an existing kind.
+    summary : str
+        One line on the method (``ft-formation methods``).
+    traits : dict, optional
+        What controllers may ask of it (``fault_coordinates``: it estimates the fault
+        in the coordinates of its fault matrix ``F``, as ``f_hat_paper``).
 
     Raises
     ------
@@ -428,14 +433,14 @@ def register_observer(kind: str, factory: ObserverFactory, replace: bool = False
         raise ValueError(f'observer kind must be a non-empty string, got {kind!r}')
     if not callable(factory):
         raise ValueError(f'observer factory for {kind!r} is not callable')
-    if kind in _REGISTRY and not replace:
-        raise ValueError(f'observer kind {kind!r} is already registered')
-    _REGISTRY[kind] = factory
+    register(Method(kind='observer', name=kind, summary=summary or kind,
+                    read=lambda section, key, ctx: section, build=factory,
+                    traits=dict(traits or {})), replace=replace)
 
 
 def observer_kinds() -> list[str]:
     """Return the registered observer kinds, sorted."""
-    return sorted(_REGISTRY)
+    return names('observer')
 
 
 def _accepted_params(factory: ObserverFactory) -> set[str] | None:
@@ -484,10 +489,10 @@ def make_observer(kind: str, A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: floa
         If the observer fails its own check.
 
     """
-    if kind not in _REGISTRY:
+    if kind not in observer_kinds():
         raise ValueError(f'unknown observer kind {kind!r}; known kinds: '
                          f'{", ".join(observer_kinds())}')
-    factory = _REGISTRY[kind]
+    factory = lookup('observer', kind, 'observer.type').build
     accepted = _accepted_params(factory)
     if accepted is not None:
         unknown = sorted(set(params) - accepted)
@@ -508,8 +513,9 @@ def positive_number(value: Any, name: str) -> float:
     return val
 
 
-register_observer('eso', ExtendedStateObserver)
-register_observer('none', PassThroughObserver)
+register_observer('eso', ExtendedStateObserver,
+                  summary='extended-state Kalman filter on [x; f], verified steady-state gain')
+register_observer('none', PassThroughObserver, summary='full-state measurement, no estimate of f')
 
 
 def _make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float, **params: Any) -> Observer:
@@ -523,4 +529,6 @@ def _make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float, **params: An
     return make_uio(A, B, Cy, dt, **params)
 
 
-register_observer('uio', _make_uio)
+register_observer('uio', _make_uio, traits={'fault_coordinates': True},
+                  summary='unknown input observer for state and fault (Liu et al., IEEE TCNS '
+                          '2018)')

@@ -21,25 +21,33 @@ from dataclasses import dataclass, field
 import math
 import numbers
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 import warnings
 
 from ft_formation.core import switching
 from ft_formation.core.channel import (BernoulliLoss, ConstantDelay, FunctionDelay,
                                        GilbertElliottLoss, Link, NoDelay, NoLoss,
                                        UniformDelay)
-from ft_formation.core.controller import feasibility_residual
+from ft_formation.core.controllers.base import ControllerConfig, LoadContext
 from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.expr import compile_expr, ExprError, TimeFunction, VectorFunction
 from ft_formation.core.faults import fault_from_spec
-from ft_formation.core.ftc import closed_loop_report, SEED004_KINDS
-from ft_formation.core.gains import check_gains, design_default_gains
-from ft_formation.core.gains_file import read_gains, read_seed004_gains
+# The field toolkit under the short private names this loader has always used.
+from ft_formation.core.fields import (
+    boolean as _bool,
+    check_finite_on as _check_finite_on, expr_error as _expr_error, frozen as _frozen,
+    integer as _int, join_key as _key, mapping as _mapping, matrix as _matrix,
+    per_agent_vectors as _per_agent_vectors, read_yaml as _read_yaml, real as _float,
+    resolve_path as _resolve, sequence as _list, string as _str, time_grid as _grid,
+    time_vector as _time_vector, type_name as _type_name)
+from ft_formation.core.gains_file import read_seed004_gains
 from ft_formation.core.graph import Graph
 from ft_formation.core.interaction import bound_report, SinCoupling
 from ft_formation.core.observer import make_observer
+from ft_formation.core.registry import DEFAULTS, lookup
+from ft_formation.core.vehicles import VehicleLoadContext
+from ft_formation.core.vehicles.linear import AgentModel, TimeMatrix, uncertainty_report
 import numpy as np
-import yaml
 
 __all__ = ['AgentModel', 'ControllerConfig', 'LinkConfig', 'ObserverConfig', 'Scenario',
            'TimeMatrix', 'load_scenario', 'scenario_from_dict', 'uncertainty_report']
@@ -51,141 +59,16 @@ CHECK_STEP = 0.1
 DEFAULT_FEASIBILITY_TOL = 1e-6
 #: Slack allowed on the delay bound ``0 <= tau(t) <= max`` (floating-point noise).
 DELAY_BOUND_SLACK = 1e-9
-#: Slack on ``||F||_2 <= 1`` and on the range condition of the uncertainty check.
-UNCERTAINTY_SLACK = 1e-9
 
 _TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
-             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'design',
-             'interaction')
-#: Controller kinds (``controller.type``): seed 000's Eq. (7) and seed 004's laws.
-CONTROLLER_KINDS = ('seed000',) + SEED004_KINDS
+             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'allocator',
+             'design', 'interaction')
 #: Random samples per amplitude of the Assumption 2.2 check (``interaction.bound``).
 INTERACTION_CHECK_SAMPLES = 500
 _RESERVED = ('t', 'i', 'N', 'pi', 'e')
 
 
 # ------------------------------------------------------------------------ dataclasses
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
-
-class TimeMatrix:
-    """
-    A matrix of scenario expressions in ``t``: ``t -> (rows, cols)`` array.
-
-    Used for the simulated uncertainty ``Delta A(t)`` of seed 000, Eq. (2). Constant
-    entries are evaluated once; a call evaluates only the time-varying ones.
-
-    Parameters
-    ----------
-    sources : sequence of sequences of str or float
-        One row of expressions (or numbers) per matrix row, all rows of equal length.
-
-    Raises
-    ------
-    ExprError
-        If an entry does not compile; the message starts with ``[row][col]: `` (1-based).
-
-    """
-
-    __slots__ = ('shape', 'functions', 'is_constant', '_base', '_varying')
-
-    def __init__(self, sources: Sequence[Sequence[str | float]]):
-        """Compile every entry (see the class docstring)."""
-        rows = [list(row) for row in sources]
-        if not rows or not rows[0] or any(len(row) != len(rows[0]) for row in rows):
-            raise ExprError('a time matrix needs equal, non-empty rows')
-        self.shape = (len(rows), len(rows[0]))
-        funcs = []
-        for i, row in enumerate(rows):
-            out = []
-            for j, src in enumerate(row):
-                try:
-                    out.append(TimeFunction(src))
-                except ExprError as exc:
-                    raise ExprError(f'[{i + 1}][{j + 1}]: {exc}') from None
-            funcs.append(tuple(out))
-        self.functions = tuple(funcs)
-        self._base = np.array([[f(0.0) if f.is_constant else 0.0 for f in row]
-                               for row in funcs], dtype=float)
-        self._varying = tuple((i, j, f) for i, row in enumerate(funcs)
-                              for j, f in enumerate(row) if not f.is_constant)
-        self.is_constant = not self._varying
-
-    @property
-    def sources(self) -> list[list[str]]:
-        """Return the entries as expression text, row by row."""
-        return [[f.source for f in row] for row in self.functions]
-
-    def __call__(self, t: float) -> np.ndarray:
-        """Evaluate the matrix at time ``t`` (s); return a new float array."""
-        out = self._base.copy()
-        for i, j, f in self._varying:
-            out[i, j] = f(t)
-        return out
-
-    def __reduce__(self):
-        """Pickle by source text (closures do not pickle)."""
-        return (TimeMatrix, (self.sources,))
-
-    def __repr__(self) -> str:
-        """Return the constructor form with the entry sources."""
-        return f'TimeMatrix({self.sources!r})'
-
-
-@dataclass(frozen=True, eq=False)
-class AgentModel:
-    """
-    Agent model of seed 000, Eq. (2).
-
-    ``x' = (A + Delta A(t)) x + B u^F + C omega``, ``y = Cy x``.
-
-    Attributes
-    ----------
-    A, B, C, Cy : numpy.ndarray
-        ``(n, n)`` nominal state matrix, ``(n, q)``, ``(n, nw)`` (disturbance input),
-        ``(p, n)``; read-only. Controllers, observers and gain checks use the nominal
-        ``A``.
-    delta_A : TimeMatrix or None
-        The SIMULATED uncertainty ``Delta A(t)``, ``t -> (n, n)`` array (key
-        ``agents.model.delta_A``), applied by the plant only; None for ``Delta A = 0``.
-    E, G_a : numpy.ndarray or None
-        The DESIGN description ``Delta A = E F(t) G_a``, ``F^T F <= I`` (seed 000, Sec.
-        2; key ``agents.model.uncertainty``): ``(n, k)`` and ``(l, n)``, read-only; None
-        when not given (the design then assumes ``Delta A = 0``).
-
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    Cy: np.ndarray
-    delta_A: Any = None
-    E: np.ndarray | None = None
-    G_a: np.ndarray | None = None
-
-    @property
-    def n(self) -> int:
-        """Return the state dimension."""
-        return int(self.A.shape[0])
-
-    @property
-    def q(self) -> int:
-        """Return the number of actuator channels."""
-        return int(self.B.shape[1])
-
-    @property
-    def nw(self) -> int:
-        """Return the disturbance dimension."""
-        return int(self.C.shape[1])
-
-    @property
-    def p(self) -> int:
-        """Return the measurement dimension."""
-        return int(self.Cy.shape[0])
-
 
 @dataclass(frozen=True, eq=False)
 class LinkConfig:
@@ -288,62 +171,11 @@ class ObserverConfig:
 
 
 @dataclass(frozen=True, eq=False)
-class ControllerConfig:
-    """
-    Controller of seed 000, Eq. (7), or of seed 004, Eqs. (12) / (21)-(22), checked gains.
-
-    Attributes
-    ----------
-    kind : str
-        ``'seed000'`` or one of ``ft_formation.core.ftc.SEED004_KINDS``.
-    K1, K2 : list of numpy.ndarray
-        One ``(q, n)`` tracking and consensus gain per mode (read-only); empty for seed
-        004.
-    gains_source : str
-        ``'scenario'`` (given in the file), ``'file'`` (``controller.gains.file``) or
-        ``'default_design'``.
-    check : dict
-        Seed 000: report of ``ft_formation.core.gains.check_gains`` (plus the vertices
-        used under ``'effectiveness_vertices'``). Seed 004: the closed-loop eigenvalues
-        per mode, ``ft_formation.core.ftc.closed_loop_report`` (a loop that is not
-        Hurwitz is warned about, not an error: the paper's printed gains must run).
-    fault_on_feedforward : bool
-        True: the actuator fault also scales ``psi``; False: seed 000, Eq. (7) literally
-        (``psi`` bypasses the fault).
-    gains_file : dict or None
-        For ``gains_source == 'file'``: ``file`` (the resolved path) and the file's
-        ``scenario``, ``method`` and ``design`` records (seed 004: its ``meta``); None
-        otherwise.
-    Kx, Kc, Xi : numpy.ndarray or None
-        Seed 004: ``(m, n)`` state feedback, ``(m, p)`` coupling gain (``K_g`` of Eq. (12)
-        or ``L_d`` of Eq. (21); None for the decentralised baseline) and ``(p, p)``
-        ``Xi_d`` of Eq. (22) (adaptive only).
-    g : float
-        Seed 004, Eq. (12): the coupling weight (constant law only; 0 otherwise).
-    tau, d0 : tuple of float
-        Seed 004, Eq. (22): per agent ``tau_i`` and ``d_i(0)`` (adaptive only; empty
-        otherwise).
-
-    """
+class AllocatorConfig:
+    """The allocator method (``kind``, a registered name) and its validated settings."""
 
     kind: str
-    K1: list
-    K2: list
-    gains_source: str
-    check: dict
-    fault_on_feedforward: bool
-    gains_file: dict | None = None
-    Kx: np.ndarray | None = None
-    Kc: np.ndarray | None = None
-    Xi: np.ndarray | None = None
-    g: float = 0.0
-    tau: tuple = ()
-    d0: tuple = ()
-
-    @property
-    def is_seed004(self) -> bool:
-        """Return whether this is one of seed 004's controllers."""
-        return self.kind in SEED004_KINDS
+    settings: Any
 
 
 @dataclass(frozen=True, eq=False)
@@ -390,6 +222,7 @@ class Scenario:
     observer: ObserverConfig
     controller: ControllerConfig
     raw: dict = field(repr=False)
+    allocator: AllocatorConfig | None = None
     uncertainty_report: dict | None = None
     design: dict = field(default_factory=dict)
     interaction: Any = None
@@ -404,395 +237,27 @@ class Scenario:
         return _grid(self.duration, self.dt if step is None else step)
 
 
-# ------------------------------------------------------------------------ YAML reading
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects duplicate mapping keys."""
-
-
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False):
-    loader.flatten_mapping(node)
-    seen = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        try:
-            duplicate = key in seen
-        except TypeError:
-            raise yaml.constructor.ConstructorError(
-                None, None, 'unhashable mapping key', key_node.start_mark) from None
-        if duplicate:
-            raise yaml.constructor.ConstructorError(
-                None, None, f'duplicate key {key!r}', key_node.start_mark)
-        seen.add(key)
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-                              _construct_mapping)
-
-
-def _read_yaml(path: Path) -> Any:
-    try:
-        text = path.read_text(encoding='utf-8')
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError('<file>', f'cannot read: {exc}') from None
-    try:
-        # Same construction rules as yaml.safe_load (SafeLoader), plus duplicate-key errors.
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (safe loader subclass)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
-        where = f'line {mark.line + 1}, column {mark.column + 1}: ' if mark else ''
-        problem = getattr(exc, 'problem', None) or str(exc)
-        context = getattr(exc, 'context', None)
-        text = f'{where}{problem}' + (f' ({context})' if context else '')
-        raise ConfigError('<yaml>', f'invalid YAML: {text}') from None
-
-
-# ------------------------------------------------------------------------ primitives
-def _key(parent: str, child: str | int) -> str:
-    """Join a dotted key; ints are 0-based positions shown 1-based."""
-    if isinstance(child, int):
-        return f'{parent}[{child + 1}]'
-    return f'{parent}.{child}' if parent else child
-
-
-def _mapping(value: Any, key: str, allowed: Sequence[str],
-             required: Sequence[str] = ()) -> dict:
-    if not isinstance(value, Mapping):
-        raise ConfigError(key or '<root>',
-                          f'expected a mapping, got {_type_name(value)}')
-    for name in value:
-        if not isinstance(name, str):
-            raise ConfigError(_key(key, str(name)), 'keys must be strings')
-        if name not in allowed:
-            raise ConfigError(_key(key, name),
-                              f'unknown key; expected one of {", ".join(allowed)}')
-    for name in required:
-        if name not in value:
-            raise ConfigError(_key(key, name), 'missing required key')
-    return dict(value)
-
-
-def _type_name(value: Any) -> str:
-    if value is None:
-        return 'nothing (null)'
-    if isinstance(value, bool):
-        return f'a boolean ({value})'
-    if isinstance(value, str):
-        return f'a string ({value!r})'
-    if isinstance(value, Mapping):
-        return 'a mapping'
-    if isinstance(value, (list, tuple)):
-        return f'a list of {len(value)}'
-    return type(value).__name__
-
-
-def _float(value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False) -> float:
-    """Return a finite float in the given range (numeric strings such as '1e-6' accepted)."""
-    if isinstance(value, bool) or value is None:
-        raise ConfigError(key, f'expected a number, got {_type_name(value)}')
-    if isinstance(value, str):
-        # PyYAML (YAML 1.1) reads '1e-6' (no dot) as a string; accept it as a number.
-        try:
-            number = float(value)
-        except ValueError:
-            raise ConfigError(key, f'expected a number, got {_type_name(value)}') from None
-    elif isinstance(value, numbers.Real):
-        number = float(value)
-    else:
-        raise ConfigError(key, f'expected a number, got {_type_name(value)}')
-    if not math.isfinite(number):
-        raise ConfigError(key, f'not a finite number ({number})')
-    if lo is not None and (number <= lo if lo_open else number < lo):
-        raise ConfigError(key, f'must be {">" if lo_open else ">="} {lo:g}, got {number:g}')
-    if hi is not None and number > hi:
-        raise ConfigError(key, f'must be <= {hi:g}, got {number:g}')
-    return number
-
-
-def _int(value: Any, key: str, *, lo: int | None = None, hi: int | None = None) -> int:
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ConfigError(key, f'expected an integer, got {_type_name(value)}')
-    value = int(value)
-    if lo is not None and value < lo:
-        raise ConfigError(key, f'must be >= {lo}, got {value}')
-    if hi is not None and value > hi:
-        raise ConfigError(key, f'must be <= {hi}, got {value}')
-    return value
-
-
-def _bool(value: Any, key: str) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(key, f'expected true or false, got {_type_name(value)}')
-    return value
-
-
-def _str(value: Any, key: str, choices: Sequence[str] | None = None) -> str:
-    if not isinstance(value, str):
-        raise ConfigError(key, f'expected a string, got {_type_name(value)}')
-    if choices is not None and value not in choices:
-        raise ConfigError(key, f'unknown value {value!r}; expected one of {", ".join(choices)}')
-    return value
-
-
-def _list(value: Any, key: str, length: int | None = None, what: str = 'entries') -> list:
-    if not isinstance(value, (list, tuple)):
-        raise ConfigError(key, f'expected a list, got {_type_name(value)}')
-    if length is not None and len(value) != length:
-        raise ConfigError(key, f'expected {length} {what}, got {len(value)}')
-    return list(value)
-
-
-def _vector(value: Any, key: str, length: int | None = None) -> np.ndarray:
-    items = _list(value, key, length, 'numbers')
-    return np.array([_float(v, _key(key, k)) for k, v in enumerate(items)], dtype=float)
-
-
-def _matrix(value: Any, key: str, rows: int | None = None, cols: int | None = None,
-            symbol: str = '') -> np.ndarray:
-    """Read a list of rows; shape errors name the expected shape."""
-    r = '?' if rows is None else str(rows)
-    c = '?' if cols is None else str(cols)
-    label = f' {symbol}' if symbol else ''
-    want = f'expected a {r}x{c} matrix{label} (a list of {r} rows of {c} numbers)'
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ConfigError(key, f'{want}, got {_type_name(value)}')
-    if rows is not None and len(value) != rows:
-        raise ConfigError(key, f'{want}, got {len(value)} rows')
-    out = []
-    width = cols
-    for i, row in enumerate(value):
-        if not isinstance(row, (list, tuple)):
-            raise ConfigError(_key(key, i), f'{want}; row is {_type_name(row)}')
-        if width is None:
-            width = len(row)
-            c = str(width)
-            want = f'expected a {r}x{c} matrix{label} (a list of {r} rows of {c} numbers)'
-        if len(row) != width or width == 0:
-            raise ConfigError(_key(key, i), f'{want}; row has {len(row)} numbers')
-        out.append([_float(v, f'{_key(key, i)}[{j + 1}]') for j, v in enumerate(row)])
-    return np.array(out, dtype=float)
-
-
-def _grid(duration: float, step: float) -> np.ndarray:
-    count = int(math.floor(duration / step + 1e-9))
-    grid = np.arange(count + 1, dtype=float) * step
-    if duration - grid[-1] > 1e-9:
-        grid = np.append(grid, duration)
-    return grid
-
-
-def _expr_error(key: str, exc: Exception) -> ConfigError:
-    return ConfigError(key, str(exc))
-
-
-def _time_vector(sources: Any, key: str, size: int,
-                 constants: Mapping[str, float]) -> VectorFunction:
-    items = _list(sources, key, size, 'expressions')
-    for k, src in enumerate(items):
-        if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
-            raise ConfigError(_key(key, k),
-                              f'expected an expression or a number, got {_type_name(src)}')
-    try:
-        return VectorFunction(items, constants)
-    except ExprError as exc:
-        # VectorFunction prefixes 'component k: '; point the key at the component.
-        text = str(exc)
-        if text.startswith('component '):
-            num, _, rest = text[len('component '):].partition(': ')
-            if num.isdigit():
-                raise ConfigError(f'{key}[{num}]', rest) from None
-        raise _expr_error(key, exc) from None
-
-
-def _per_agent_vectors(value: Any, key: str, n_agents: int, size: int,
-                       constants: Sequence[Mapping[str, float]]) -> list[VectorFunction]:
-    """Read one shared list of ``size`` expressions or one list per agent."""
-    items = _list(value, key)
-    if items and all(isinstance(v, (list, tuple)) for v in items):
-        _list(value, key, n_agents, 'per-agent lists (one per agent)')
-        return [_time_vector(items[i], _key(key, i), size, constants[i])
-                for i in range(n_agents)]
-    return [_time_vector(items, key, size, constants[i]) for i in range(n_agents)]
-
-
-def _check_finite_on(fn: VectorFunction, grid: np.ndarray, key: str, what: str) -> None:
-    for t in grid:
-        try:
-            val = fn(float(t))
-        except ExprError as exc:
-            raise ConfigError(key, f'{what}: {exc}') from None
-        if not np.all(np.isfinite(val)):
-            raise ConfigError(key, f'{what} is not finite at t={t:.2f} s: {val.tolist()}')
-
-
-def _check_finite_matrix(fn: TimeMatrix, grid: np.ndarray, key: str) -> None:
-    for t in grid:
-        try:
-            val = fn(float(t))
-        except ExprError as exc:
-            raise ConfigError(key, str(exc)) from None
-        if not np.all(np.isfinite(val)):
-            i, j = np.argwhere(~np.isfinite(val))[0]
-            raise ConfigError(f'{key}[{i + 1}][{j + 1}]', f'not finite at t={t:.2f} s')
-        if fn.is_constant:
-            return
-
-
 # ------------------------------------------------------------------------ sections
-def _read_agents(data: Any, key: str, full_rank_B: bool = True
-                 ) -> tuple[int, AgentModel, np.ndarray, Any]:
+def _read_agents(data: Any, key: str, run_grid: np.ndarray) -> tuple[int, Any, np.ndarray, Any]:
     """
-    Read ``agents``; ``full_rank_B`` requires seed 000's Assumption A2.
+    Read ``agents``: the count, the vehicle model (through its method), initial states.
 
-    Seed 004 needs only its matching condition rank(B, F) = rank(B) (Assumption 2.1(2),
-    checked by the UIO): its Case 1 has rank B = 3 < m = 4 (notes 5.1.6).
+    The model's ``type`` names the vehicle method (default ``linear``); what a model must
+    satisfy for a controller (e.g. ``B`` of full column rank) is the controller's check.
     """
     sec = _mapping(data, key, ('count', 'model', 'initial_states', 'disturbance'),
                    ('count', 'model', 'initial_states'))
     n_agents = _int(sec['count'], _key(key, 'count'), lo=1)
     mkey = _key(key, 'model')
-    model = _mapping(sec['model'], mkey, ('A', 'B', 'C', 'Cy', 'delta_A', 'uncertainty'),
-                     ('A', 'B'))
-    A = _matrix(model['A'], _key(mkey, 'A'), symbol='A')
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ConfigError(_key(mkey, 'A'), f'A must be square, got {A.shape[0]}x{A.shape[1]}')
-    B = _matrix(model['B'], _key(mkey, 'B'), rows=n, symbol='B (n x q, n from A)')
-    if full_rank_B and np.linalg.matrix_rank(B) < B.shape[1]:
-        raise ConfigError(_key(mkey, 'B'), 'B must have full column rank (seed 000, '
-                          'Assumption A2)')
-    C = (_matrix(model['C'], _key(mkey, 'C'), rows=n, symbol='C (n x nw)')
-         if 'C' in model else np.eye(n))
-    Cy = (_matrix(model['Cy'], _key(mkey, 'Cy'), cols=n, symbol='Cy (p x n)')
-          if 'Cy' in model else np.eye(n))
+    section = sec['model']
+    if not isinstance(section, Mapping):
+        raise ConfigError(mkey, f'expected a mapping, got {_type_name(section)}')
+    method = lookup('vehicle', section.get('type', DEFAULTS['vehicle']), _key(mkey, 'type'))
+    model = method.read(section, mkey, VehicleLoadContext(run_grid))
+    n = model.n
     x0 = _matrix(sec['initial_states'], _key(key, 'initial_states'), rows=n_agents, cols=n,
                  symbol=f'(N={n_agents} agents x n={n} states)')
-    delta_A = (_time_matrix(model['delta_A'], _key(mkey, 'delta_A'), n)
-               if model.get('delta_A') is not None else None)
-    E = G_a = None
-    if model.get('uncertainty') is not None:
-        ukey = _key(mkey, 'uncertainty')
-        unc = _mapping(model['uncertainty'], ukey, ('E', 'G_a'), ('E', 'G_a'))
-        E = _frozen(_matrix(unc['E'], _key(ukey, 'E'), rows=n, symbol='E (n x k)'))
-        G_a = _frozen(_matrix(unc['G_a'], _key(ukey, 'G_a'), cols=n, symbol='G_a (l x n)'))
-    return n_agents, AgentModel(_frozen(A), _frozen(B), _frozen(C), _frozen(Cy), delta_A,
-                                E, G_a), _frozen(x0), sec.get('disturbance')
-
-
-def _time_matrix(value: Any, key: str, n: int) -> TimeMatrix:
-    """Read an ``n x n`` matrix of expressions in ``t`` (or numbers)."""
-    want = f'expected a {n}x{n} matrix of expressions in t or numbers (a list of {n} rows)'
-    rows = _list(value, key)
-    if len(rows) != n:
-        raise ConfigError(key, f'{want}, got {len(rows)} rows')
-    for i, row in enumerate(rows):
-        if not isinstance(row, (list, tuple)) or len(row) != n:
-            got = f'{len(row)} entries' if isinstance(row, (list, tuple)) else _type_name(row)
-            raise ConfigError(_key(key, i), f'{want}; row has {got}')
-        for j, src in enumerate(row):
-            if isinstance(src, bool) or not isinstance(src, (str, numbers.Real)):
-                raise ConfigError(f'{_key(key, i)}[{j + 1}]', 'expected an expression in t '
-                                  f'or a number, got {_type_name(src)}')
-    try:
-        return TimeMatrix(rows)
-    except ExprError as exc:
-        text = str(exc)
-        if text.startswith('['):
-            where, _, rest = text.partition(': ')
-            raise ConfigError(f'{key}{where}', rest) from None
-        raise _expr_error(key, exc) from None
-
-
-def uncertainty_report(model: AgentModel, grid: np.ndarray) -> dict | None:
-    """
-    Check the simulated ``Delta A(t)`` against the design bound of seed 000, Sec. 2.
-
-    The design describes the uncertainty as ``Delta A(t) = E F(t) G_a`` with
-    ``F^T(t) F(t) <= I``, i.e. ``||F(t)||_2 <= 1``. At every grid time the check asks
-    whether such an ``F`` exists. General case (any shapes, ``E`` or ``G_a`` singular):
-    ``E F G_a = Delta A`` is solvable iff ``Delta A`` lies in the ranges,
-    ``E E^+ Delta A G_a^+ G_a = Delta A`` (``^+``: Moore-Penrose pseudo-inverse), and
-    then the smallest spectral norm of a solution is ``||E^+ Delta A G_a^+||_2`` (in
-    bases adapted to the row space of ``E`` and the column space of ``G_a`` only one
-    block of ``F`` is determined; the others are free and best set to zero, Parrott).
-    For invertible ``E`` and ``G_a`` this is ``||E^-1 Delta A G_a^-1||_2 <= 1``.
-
-    Parameters
-    ----------
-    model : AgentModel
-        The model with ``delta_A`` and/or ``E``, ``G_a``.
-    grid : numpy.ndarray
-        Times (s) at which ``Delta A`` is checked (the run grid ``0, dt, ..., duration``).
-
-    Returns
-    -------
-    dict or None
-        None if the model has neither ``delta_A`` nor ``E``/``G_a``. Otherwise
-        ``within_bound`` (bool), ``test`` (the condition checked), ``grid_points``,
-        ``grid_step``, ``max_F_norm`` (largest minimal ``||F||_2``) and
-        ``max_F_norm_t``, ``violations`` (grid points outside the bound),
-        ``first_violation_t``, ``max_range_residual``, ``max_delta_A_norm``
-        (``max ||Delta A(t)||_2``), ``design_bound_norm`` (``||E||_2 ||G_a||_2``, the
-        largest ``||Delta A||_2`` the description can produce) and ``note``.
-
-    """
-    if model.delta_A is None and model.E is None:
-        return None
-    grid = np.asarray(grid, dtype=float)
-    step = float(grid[1] - grid[0]) if grid.size > 1 else 0.0
-    n = model.n
-    if model.delta_A is None or model.delta_A.is_constant:
-        values = np.zeros((1, n, n)) if model.delta_A is None else model.delta_A(0.0)[None]
-        times = grid[:1]
-    else:
-        values = np.array([model.delta_A(float(t)) for t in grid])
-        times = grid
-    norms = np.linalg.norm(values, 2, axis=(1, 2)) if values.size else np.zeros(1)
-    report: dict[str, Any] = {
-        'grid_points': int(grid.size), 'grid_step': step,
-        'max_delta_A_norm': float(norms.max()),
-    }
-    if model.E is None:
-        # No design description: the design assumes Delta A = 0 (E = 0, seed 000 Ex. 1-2).
-        bad = norms > UNCERTAINTY_SLACK
-        report.update({
-            'test': 'no agents.model.uncertainty: the design assumes Delta A = 0',
-            'within_bound': not bool(bad.any()), 'max_F_norm': None, 'max_F_norm_t': None,
-            'violations': int(bad.sum()) if times.size > 1 else int(bad.any()) * grid.size,
-            'first_violation_t': float(times[np.argmax(bad)]) if bad.any() else None,
-            'max_range_residual': None, 'design_bound_norm': 0.0,
-            'note': 'simulated Delta A(t) without a design description'})
-        return report
-    E, G = model.E, model.G_a
-    invertible = (E.shape[0] == E.shape[1] and G.shape[0] == G.shape[1]
-                  and np.linalg.matrix_rank(E) == E.shape[0]
-                  and np.linalg.matrix_rank(G) == G.shape[0])
-    E_pinv, G_pinv = np.linalg.pinv(E), np.linalg.pinv(G)
-    F = E_pinv @ values @ G_pinv
-    f_norms = np.linalg.norm(F, 2, axis=(1, 2))
-    residual = np.abs(E @ F @ G - values).max(axis=(1, 2))
-    scale = np.maximum(1.0, np.abs(values).max(axis=(1, 2)))
-    bad = (f_norms > 1.0 + UNCERTAINTY_SLACK) | (residual > UNCERTAINTY_SLACK * scale)
-    worst = int(np.argmax(f_norms))
-    count = int(bad.sum()) if times.size > 1 else int(bad.any()) * grid.size
-    report.update({
-        'test': ('||E^-1 Delta A(t) G_a^-1||_2 <= 1' if invertible else
-                 'E E^+ Delta A G_a^+ G_a = Delta A and ||E^+ Delta A(t) G_a^+||_2 <= 1'),
-        'within_bound': not bool(bad.any()),
-        'max_F_norm': float(f_norms[worst]),
-        'max_F_norm_t': float(times[worst]),
-        'violations': count,
-        'first_violation_t': float(times[np.argmax(bad)]) if bad.any() else None,
-        'max_range_residual': float(residual.max()),
-        'design_bound_norm': float(np.linalg.norm(E, 2) * np.linalg.norm(G, 2)),
-        'note': ('simulated Delta A = 0' if model.delta_A is None else
-                 'reported, not an error: the simulated Delta A(t) may exceed the design '
-                 'bound (seed 000, Example 3 does)'),
-    })
-    return report
+    return n_agents, model, _frozen(x0), sec.get('disturbance')
 
 
 def _agent_constants(variables: Any, key: str, n_agents: int) -> list[dict[str, float]]:
@@ -821,14 +286,13 @@ def _agent_constants(variables: Any, key: str, n_agents: int) -> list[dict[str, 
     return out
 
 
-def _read_formation(data: Any, key: str, model: AgentModel, n_agents: int,
-                    grid: np.ndarray, regulate: bool = False
-                    ) -> tuple[list[VectorFunction], VectorFunction]:
+def _read_formation(data: Any, key: str, model: Any, n_agents: int, grid: np.ndarray
+                    ) -> tuple[list[VectorFunction], VectorFunction, float]:
     """
-    Read ``formation``; ``regulate`` (seed 004) requires zero offsets and reference.
+    Read ``formation``: offsets ``h_i(t)``, reference ``r(t)``, feasibility tolerance.
 
-    Seed 004's controllers regulate every agent to the origin (no formation, no leader):
-    a nonzero ``h_i`` or ``r`` would be silently ignored, so it is an error instead.
+    Only finiteness is checked here; whether the formation suits the control law (e.g.
+    feasibility, or zero offsets for a regulator) is the controller's check.
     """
     sec = _mapping(data, key, ('variables', 'offsets', 'reference', 'feasibility_tolerance'),
                    ('offsets', 'reference'))
@@ -839,36 +303,10 @@ def _read_formation(data: Any, key: str, model: AgentModel, n_agents: int,
     reference = _time_vector(sec['reference'], rkey, model.n, {'N': float(n_agents)})
     tol = _float(sec.get('feasibility_tolerance', DEFAULT_FEASIBILITY_TOL),
                  _key(key, 'feasibility_tolerance'), lo=0.0)
-    # Seed 000, Eq. (15): B~ (h' + r' - A (h + r)) = 0 for every agent, checked on a grid.
     _check_finite_on(reference, grid, rkey, 'reference')
     for i, h in enumerate(offsets):
         _check_finite_on(h, grid, okey, f'offset of agent {i + 1}')
-    if regulate:
-        for t in grid:
-            if np.any(reference(float(t)) != 0.0):
-                raise ConfigError(rkey, f'must be 0 for seed 004 controllers (they regulate '
-                                  f'to the origin); nonzero at t={t:.2f} s')
-            for i, h in enumerate(offsets):
-                if np.any(h(float(t)) != 0.0):
-                    raise ConfigError(okey, f'must be 0 for seed 004 controllers (they '
-                                      f'regulate to the origin); agent {i + 1} nonzero at '
-                                      f't={t:.2f} s')
-        return offsets, reference
-    for t in grid:
-        t = float(t)
-        r, rd = reference(t), reference.derivative(t)
-        hs = np.array([h(t) for h in offsets])
-        hds = np.array([h.derivative(t) for h in offsets])
-        if feasibility_residual(model.A, model.B, hs, hds, r, rd) <= tol:
-            continue
-        for i in range(n_agents):
-            res = feasibility_residual(model.A, model.B, hs[i], hds[i], r, rd)
-            if res > tol:
-                raise ConfigError(
-                    okey, f'infeasible formation for agent {i + 1} at t={t:.2f} s: '
-                    f'Eq. (15) residual {res:.3g} > {tol:g} '
-                    "(h and r must satisfy B~(h'+r'-A(h+r)) = 0)")
-    return offsets, reference
+    return offsets, reference, tol
 
 
 def _read_graphs(data: Any, key: str, n_agents: int) -> list[Graph]:
@@ -1200,17 +638,8 @@ def _param_value(value: Any, key: str) -> Any:
     return _float(value, key)
 
 
-def _resolve(rel: Any, key: str, base_dir: Path) -> Path:
-    """Return the path ``rel`` (a non-empty string) relative to ``base_dir``."""
-    rel = _str(rel, key)
-    if not rel.strip():
-        raise ConfigError(key, 'expected a file path, got an empty string')
-    path = Path(rel).expanduser()
-    return path if path.is_absolute() else base_dir / path
-
-
-def _read_seed004_file(value: Any, key: str, base_dir: Path) -> tuple[dict, dict]:
-    """Read a seed 004 gains file named at ``key``; return (gains, {'file', 'meta'})."""
+def _read_gains_of_observer(value: Any, key: str, base_dir: Path) -> tuple[dict, dict]:
+    """Read an observer's gains file named at ``key``; return (gains, {'file', 'meta'})."""
     path = _resolve(value, key, base_dir)
     try:
         gains, meta = read_seed004_gains(path)
@@ -1253,7 +682,7 @@ def _read_observer(data: Any, key: str, model: AgentModel, dt: float,
         if params.get('design', 'given') != 'given':
             raise ConfigError(_key(key, 'design'), "must be 'given' (or absent) with "
                               'observer.file')
-        gains, gains_file = _read_seed004_file(data['file'], fkey, base_dir)
+        gains, gains_file = _read_gains_of_observer(data['file'], fkey, base_dir)
         missing = [name for name in ('H', 'J1') if name not in gains]
         if missing:
             raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {missing[0]} '
@@ -1275,34 +704,6 @@ def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]
                 for m in range(s)]
     mat = _matrix(value, key, rows=q, cols=n, symbol='(q x n)')
     return [mat.copy() for _ in range(s)]
-
-
-def _read_gains_file(spec: Mapping, key: str, model: AgentModel, s: int,
-                     base_dir: Path) -> tuple[list, list, dict]:
-    """Read ``controller.gains: {file: PATH}`` (PATH relative to ``base_dir``)."""
-    fkey = _key(key, 'file')
-    rel = _str(spec['file'], fkey)
-    if not rel.strip():
-        raise ConfigError(fkey, 'expected a file path, got an empty string')
-    path = Path(rel).expanduser()
-    if not path.is_absolute():
-        path = base_dir / path
-    try:
-        K1s, K2s, meta = read_gains(path)
-    except OSError as exc:
-        raise ConfigError(fkey, f'cannot read gains file {path}: '
-                          f'{exc.strerror or exc}') from None
-    except (ValueError, TypeError, yaml.YAMLError) as exc:
-        raise ConfigError(fkey, f'gains file {path}: {exc}') from None
-    if len(K1s) != s:
-        raise ConfigError(fkey, f'gains file {path} has {len(K1s)} modes, the scenario has '
-                          f'{s} graph modes')
-    for m, (k1, k2) in enumerate(zip(K1s, K2s)):
-        for name, k in (('K1', k1), ('K2', k2)):
-            if k.shape != (model.q, model.n):
-                raise ConfigError(fkey, f'gains file {path}: modes[{m + 1}].{name} must be '
-                                  f'{model.q}x{model.n} (q x n), got {k.shape[0]}x{k.shape[1]}')
-    return K1s, K2s, {'file': str(path), **meta}
 
 
 def _read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int
@@ -1351,160 +752,23 @@ def _read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int
     return interaction, report
 
 
-def _float_per_agent(value: Any, key: str, n_agents: int, *, positive: bool
-                     ) -> tuple[float, ...]:
-    """Read one number or a list of ``n_agents`` numbers (> 0 if ``positive``)."""
-    bound = {'lo': 0.0, 'lo_open': True} if positive else {}
-    if isinstance(value, (list, tuple)):
-        items = _list(value, key, n_agents, 'numbers (one per agent)')
-        return tuple(_float(v, _key(key, k), **bound) for k, v in enumerate(items))
-    return (_float(value, key, **bound),) * n_agents
+def _read_controller(data: Any, key: str, ctx: LoadContext) -> ControllerConfig:
+    """Read ``controller`` through the method its ``type`` names (``core/registry.py``)."""
+    if data is not None and not isinstance(data, Mapping):
+        raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
+    kind = (data or {}).get('type', DEFAULTS['controller'])
+    method = lookup('controller', kind, _key(key, 'type'))
+    return method.read(data, key, ctx)
 
 
-_SEED004_GAINS = {'seed004_constant': ('Kx', 'Kg'), 'seed004_adaptive': ('Kx', 'Ld', 'Xi'),
-                  'seed004_decentralised': ('Kx',)}
-_SEED004_KEYS = {'seed004_constant': ('type', 'g', 'gains'),
-                 'seed004_adaptive': ('type', 'tau', 'd0', 'gains'),
-                 'seed004_decentralised': ('type', 'gains')}
-
-
-def _read_seed004_controller(sec: dict, key: str, kind: str, model: AgentModel,
-                             graphs: list[Graph], observer: ObserverConfig, n_agents: int,
-                             base_dir: Path) -> ControllerConfig:
-    """Read a seed 004 controller (Eq. (12), Eqs. (21)-(22) or ref. [15]'s baseline)."""
-    _mapping(sec, key, _SEED004_KEYS[kind], ('gains',))
-    if observer.kind != 'uio':
-        raise ConfigError('observer.type', f'controller {kind} needs the UIO of seed 004 '
-                          f'(observer.type: uio), got {observer.kind!r}')
-    for m, graph in enumerate(graphs):
-        adj = graph.adjacency
-        if not np.allclose(adj, adj.T, rtol=0.0, atol=1e-12):
-            i, j = np.argwhere(np.abs(adj - adj.T) > 1e-12)[0]
-            raise ConfigError(f'graphs.modes[{m + 1}]', f'seed 004 needs an undirected graph '
-                              f'(symmetric adjacency, Sec. II): a_{i + 1}{j + 1} = '
-                              f'{adj[i, j]:g} but a_{j + 1}{i + 1} = {adj[j, i]:g}')
-    gkey = _key(key, 'gains')
-    needed = _SEED004_GAINS[kind]
-    gains = sec['gains']
-    gains_file = None
-    if isinstance(gains, Mapping) and 'file' in gains:
-        spec = _mapping(gains, gkey, ('file',), ('file',))
-        fkey = _key(gkey, 'file')
-        values, gains_file = _read_seed004_file(spec['file'], fkey, base_dir)
-        for name in needed:
-            if name not in values:
-                raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {name} '
-                                  f'(needed by {kind})')
-        raw = {name: values[name].tolist() for name in needed}
-        where = {name: fkey for name in needed}
-        source = 'file'
-    else:
-        spec = _mapping(gains, gkey, needed + ('file',), needed)
-        raw = {name: spec[name] for name in needed}
-        where = {name: _key(gkey, name) for name in needed}
-        source = 'scenario'
-    m_in, n, p = model.q, model.n, model.p
-    shapes = {'Kx': (m_in, n, 'm x n'), 'Kg': (m_in, p, 'm x p'), 'Ld': (m_in, p, 'm x p'),
-              'Xi': (p, p, 'p x p')}
-    mats = {}
-    for name in needed:
-        rows, cols, sym = shapes[name]
-        try:
-            mats[name] = _matrix(raw[name], where[name], rows=rows, cols=cols,
-                                 symbol=f'{name} ({sym})')
-        except ConfigError as exc:
-            if where[name] == _key(gkey, name):
-                raise
-            raise ConfigError(where[name], f'{name}: {exc.message}') from None
-    g, tau, d0 = 0.0, (), ()
-    weights: Any = 1.0
-    if kind == 'seed004_constant':
-        g = _float(sec.get('g', 1.0), _key(key, 'g'), lo=0.0, lo_open=True)
-        weights = g
-    elif kind == 'seed004_adaptive':
-        tau = _float_per_agent(sec.get('tau', 1.0), _key(key, 'tau'), n_agents, positive=True)
-        d0 = _float_per_agent(sec.get('d0', 1.0), _key(key, 'd0'), n_agents, positive=False)
-        weights = np.array(d0)
-    kc = mats.get('Kg', mats.get('Ld'))
-    # Gains are never trusted (DESIGN.md): the delay-free closed loop of Eq. (14) / (24)
-    # per mode, reported; not Hurwitz is a warning, since the printed gains must run.
-    report = closed_loop_report(model.A, model.B, model.Cy, mats['Kx'],
-                                [g_.laplacian() for g_ in graphs], kc, weights)
-    report['coupling_weights'] = np.broadcast_to(np.asarray(weights, float),
-                                                 (n_agents,)).tolist()
-    if not report['hurwitz']:
-        worst = max(mo['max_real'] for mo in report['modes'])
-        warnings.warn(f'{key}: the closed loop of {kind} is not Hurwitz (largest real part '
-                      f'{worst:.4g}; delay-free, x_hat = x, no interaction)', stacklevel=2)
-    return ControllerConfig(
-        kind, [], [], source, report, True, gains_file,
-        Kx=_frozen(mats['Kx']), Kc=None if kc is None else _frozen(kc),
-        Xi=_frozen(mats['Xi']) if 'Xi' in mats else None, g=g, tau=tau, d0=d0)
-
-
-def _controller_kind(data: Any, key: str) -> str:
-    """Return ``controller.type`` (validated), read before the rest of the scenario."""
+def _read_allocator(data: Any, key: str, model) -> AllocatorConfig:
+    """Read ``allocator`` through the method its ``type`` names; returns its settings."""
     if data is None:
-        return 'seed000'
+        data = {}
     if not isinstance(data, Mapping):
         raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
-    return _str(data.get('type', 'seed000'), _key(key, 'type'), CONTROLLER_KINDS)
-
-
-def _read_controller(data: Any, key: str, model: AgentModel, graphs: list[Graph],
-                     vertices: list, base_dir: Path = Path('.'),
-                     observer: ObserverConfig | None = None) -> ControllerConfig:
-    kind = _controller_kind(data, key)
-    if kind in SEED004_KINDS:
-        return _read_seed004_controller(dict(data), key, kind, model, graphs, observer,
-                                        len(graphs[0].adjacency), base_dir)
-    sec = _mapping(data if data is not None else {}, key,
-                   ('type', 'fault_on_feedforward', 'gains'))
-    kind = _str(sec.get('type', 'seed000'), _key(key, 'type'), ('seed000',))
-    ff = _bool(sec.get('fault_on_feedforward', True), _key(key, 'fault_on_feedforward'))
-    gkey = _key(key, 'gains')
-    gains = sec.get('gains', {'design': 'default'})
-    laps = [g.laplacian() for g in graphs]
-    s = len(graphs)
-    check_key, gains_file = gkey, None
-    if isinstance(gains, Mapping) and 'file' in gains:
-        spec = _mapping(gains, gkey, ('file',), ('file',))
-        K1s, K2s, gains_file = _read_gains_file(spec, gkey, model, s, base_dir)
-        source = 'file'
-        check_key = _key(gkey, 'file')
-    elif isinstance(gains, Mapping) and 'design' in gains:
-        spec = _mapping(gains, gkey, ('design', 'q_weight', 'r_weight', 'coupling'))
-        _str(spec['design'], _key(gkey, 'design'), ('default',))
-        options: dict[str, Any] = {}
-        for name in ('q_weight', 'r_weight'):
-            if name in spec:
-                options[name] = _float(spec[name], _key(gkey, name), lo=0.0, lo_open=True)
-        if 'coupling' in spec:
-            ckey = _key(gkey, 'coupling')
-            options['coupling'] = (_vector(spec['coupling'], ckey, s)
-                                   if isinstance(spec['coupling'], (list, tuple))
-                                   else _float(spec['coupling'], ckey, lo=0.0))
-        source = 'default_design'
-        try:
-            K1s, K2s = design_default_gains(model.A, model.B, laps, effectiveness=vertices,
-                                            **options)
-        except ValueError as exc:
-            raise ConfigError(gkey, ' '.join(str(exc).split())) from None
-    else:
-        spec = _mapping(gains, gkey, ('K1', 'K2', 'file'), ('K1', 'K2'))
-        K1s = _gain_list(spec['K1'], _key(gkey, 'K1'), model.q, model.n, s)
-        K2s = _gain_list(spec['K2'], _key(gkey, 'K2'), model.q, model.n, s)
-        source = 'scenario'
-    # Gains are never trusted (DESIGN.md): always check, designed or given.
-    try:
-        report = check_gains(model.A, model.B, K1s, K2s, laps, vertices)
-    except ValueError as exc:
-        raise ConfigError(check_key, ' '.join(str(exc).split())) from None
-    report = dict(report)
-    report['effectiveness_vertices'] = [v if np.ndim(v) == 0 else np.asarray(v).tolist()
-                                        for v in vertices]
-    return ControllerConfig(kind, [_frozen(k) for k in K1s], [_frozen(k) for k in K2s],
-                            source, report, ff, gains_file)
+    method = lookup('allocator', data.get('type', DEFAULTS['allocator']), _key(key, 'type'))
+    return AllocatorConfig(method.name, method.read(data, key, model))
 
 
 # ------------------------------------------------------------------------ entry points
@@ -1575,13 +839,9 @@ def _build(data: Any, file: str | None) -> Scenario:
     rate = _float(top['rate'], 'rate', lo=0.0, lo_open=True)
     dt = 1.0 / rate
     seed = _int(top.get('seed', 0), 'seed', lo=0)
-    seed004 = _controller_kind(top.get('controller'), 'controller') in SEED004_KINDS
-    n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents',
-                                                  full_rank_B=not seed004)
     run_grid = _grid(duration, dt)
-    if model.delta_A is not None:
-        _check_finite_matrix(model.delta_A, run_grid, 'agents.model.delta_A')
-    unc_report = uncertainty_report(model, run_grid)
+    n_agents, model, x0, dist_spec = _read_agents(top['agents'], 'agents', run_grid)
+    unc_report = getattr(model, 'load_report', lambda grid: None)(run_grid)
     design = top.get('design')
     if design is None:
         design = {}
@@ -1596,8 +856,8 @@ def _build(data: Any, file: str | None) -> Scenario:
         disturbance = _per_agent_vectors(dist_spec, dkey, n_agents, model.nw, consts)
         for i, w in enumerate(disturbance):
             _check_finite_on(w, check_grid, dkey, f'disturbance of agent {i + 1}')
-    offsets, reference = _read_formation(top['formation'], 'formation', model, n_agents,
-                                         check_grid, regulate=seed004)
+    offsets, reference, tol = _read_formation(top['formation'], 'formation', model, n_agents,
+                                              check_grid)
     graphs = _read_graphs(top['graphs'], 'graphs', n_agents)
     law, initial_mode = _read_switching(top.get('switching'), 'switching', len(graphs))
     link = _read_links(top.get('links'), 'links', duration, dt)
@@ -1606,8 +866,11 @@ def _build(data: Any, file: str | None) -> Scenario:
     base_dir = Path(file).parent if file else Path('.')
     observer = _read_observer(top.get('observer'), 'observer', model, dt, base_dir)
     vertices = _effectiveness_vertices(built, n_agents, model.q, check_grid)
-    controller = _read_controller(top.get('controller'), 'controller', model, graphs,
-                                  vertices, base_dir, observer)
+    controller = _read_controller(top.get('controller'), 'controller', LoadContext(
+        model=model, n_agents=n_agents, graphs=graphs, observer=observer, vertices=vertices,
+        offsets=offsets, reference=reference, formation_tolerance=tol,
+        check_grid=check_grid, base_dir=base_dir))
+    allocator = _read_allocator(top.get('allocator'), 'allocator', model)
     interaction, interaction_rep = _read_interaction(top.get('interaction'), 'interaction',
                                                      n_agents, model.n, seed)
     return Scenario(
@@ -1615,6 +878,6 @@ def _build(data: Any, file: str | None) -> Scenario:
         duration=duration, rate=rate, dt=dt, seed=seed, n_agents=n_agents, model=model,
         x0=x0, offsets=offsets, reference=reference, disturbance=disturbance,
         graphs=graphs, switching=law, initial_mode=initial_mode, link=link, faults=faults,
-        observer=observer, controller=controller, raw=dict(data),
+        observer=observer, controller=controller, allocator=allocator, raw=dict(data),
         uncertainty_report=unc_report, design=copy.deepcopy(dict(design)),
         interaction=interaction, interaction_report=interaction_rep)

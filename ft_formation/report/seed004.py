@@ -80,6 +80,12 @@ _COLOURS = {'printed': 'tab:blue', 'decentralised': 'tab:orange', 'verified': 't
 
 
 # ------------------------------------------------------------------- scenarios
+
+def handles(scenario) -> bool:
+    """Return whether ``scenario`` is one of this study's cases (an output-coupled law)."""
+    return getattr(scenario.controller, 'law', None) is not None
+
+
 def case_of(name: str) -> int:
     """
     Return the case number of a seed 004 scenario name ``seed004_case<k>_...``.
@@ -123,7 +129,7 @@ def decentralised_variant(scenario):
     """
     from ft_formation.core.scenario import scenario_from_dict
     data = copy.deepcopy(dict(scenario.raw))
-    data['controller'] = {'type': 'seed004_decentralised',
+    data['controller'] = {'type': 'decentralised_ftc',
                           'gains': copy.deepcopy(scenario.raw['controller']['gains'])}
     data['name'] = f'{scenario.name}_decentralised'
     data['description'] = (f'{scenario.name} with the decentralised baseline of ref. [15] '

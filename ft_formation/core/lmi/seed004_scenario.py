@@ -89,9 +89,9 @@ def load_for_design(path: str):
         if m is not None:
             zeros = {'Kx': np.zeros((m, n)).tolist()}
             kind = ctrl.get('type')
-            if kind == 'seed004_constant':
+            if kind in ('output_coupled_constant', 'seed004_constant'):
                 zeros['Kg'] = np.zeros((m, p)).tolist()
-            elif kind == 'seed004_adaptive':
+            elif kind in ('output_coupled_adaptive', 'seed004_adaptive'):
                 zeros['Ld'] = np.zeros((m, p)).tolist()
                 zeros['Xi'] = np.zeros((p, p)).tolist()
             ctrl['gains'] = zeros
@@ -160,7 +160,7 @@ def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
         raise ConfigError('design.method', f'expected one of {", ".join(METHODS)}, got '
                                            f'{method!r}')
     ctrl = scenario.controller
-    if not str(ctrl.kind).startswith('seed004'):
+    if getattr(ctrl, 'law', None) is None:
         raise ConfigError('controller.type', f'{method} designs a seed 004 controller, '
                                              f'got {ctrl.kind!r}')
     if len(scenario.graphs) != 1:
@@ -251,7 +251,7 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
             gains['Xi'] = np.linalg.pinv(pb.C.T) @ res.values['Q0'] @ pb.B @ gains['Ld']
         record = {'method': method, 'margins': {c.name: c.margin for c in res.checks}}
     else:
-        law = 'node' if scenario.controller.kind == 'seed004_adaptive' else 'constant'
+        law = 'node' if scenario.controller.law == 'adaptive' else 'constant'
         box = spec.get('d_box', [0.0, 2.0])
         if (not isinstance(box, (list, tuple)) or len(box) != 2
                 or not all(isinstance(b, (int, float)) for b in box) or box[0] > box[1]):

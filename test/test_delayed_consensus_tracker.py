@@ -1,6 +1,7 @@
 """Tests of the formation protocol (seed 000, Eq. (7)), psi (Eq. (14)) and Eq. (15)."""
 
-from ft_formation.core.controller import feasibility_residual, FormationController
+from ft_formation.core.controllers.delayed_consensus_tracker import (feasibility_residual,
+                                                                     FormationController)
 import numpy as np
 import pytest
 

@@ -1,12 +1,12 @@
-"""Tests of seed 004's controllers (``ft_formation.core.ftc``) and their use in AgentCore."""
+"""Tests of the output-coupled FTC laws (``core/controllers/output_coupled_ftc.py``)."""
 
 import copy
 from pathlib import Path
 import warnings
 
 from ft_formation.core.agent import AgentCore
-from ft_formation.core.ftc import (closed_loop_matrix, closed_loop_report, fault_gain,
-                                   Seed004Controller)
+from ft_formation.core.controllers.output_coupled_ftc import (
+    closed_loop_matrix, closed_loop_report, fault_gain, OutputCoupledLaw)
 from ft_formation.core.plant import LinearPlant
 from ft_formation.core.scenario import load_scenario, scenario_from_dict
 from ft_formation.core.uio import make_uio
@@ -53,7 +53,7 @@ def test_fault_gain_is_pinv_b_f():
 
 def test_constant_command_on_hand_built_numbers():
     """Check u = -Kx x_hat - K_f f_hat + g Kg sum_j a_ij (y_i - y_j), Eq. (12)."""
-    ctrl = Seed004Controller('seed004_constant', B, F, KX, Kg=KG, g=2.0)
+    ctrl = OutputCoupledLaw('constant', B, F, KX, Kg=KG, g=2.0)
     x_hat, f_hat = np.array([1.0, -1.0]), np.array([0.5])
     consensus = [(1.0, np.array([0.3]), np.array([0.1])),
                  (0.5, np.array([0.2]), np.array([0.6]))]
@@ -69,7 +69,7 @@ def test_constant_command_on_hand_built_numbers():
 
 def test_neighbour_term_has_the_plus_sign():
     """A neighbour below me (y_i > y_j) ADDS g K_g (y_i - y_j) to the command."""
-    ctrl = Seed004Controller('seed004_constant', B, F, np.zeros((2, 2)), Kg=np.ones((2, 1)))
+    ctrl = OutputCoupledLaw('constant', B, F, np.zeros((2, 2)), Kg=np.ones((2, 1)))
     u = ctrl.command(np.zeros(2), None, [(1.0, np.array([1.0]), np.array([0.0]))])
     assert np.all(u > 0) and np.allclose(u, [1.0, 1.0])
 
@@ -89,7 +89,7 @@ def test_printed_case1_gains_stable_with_plus_unstable_with_minus():
 
 def test_decentralised_ignores_neighbours():
     """Ref. [15]'s baseline: u = -Kx x_hat - K_f f_hat whatever the neighbours say."""
-    ctrl = Seed004Controller('seed004_decentralised', B, F, KX)
+    ctrl = OutputCoupledLaw('decentralised', B, F, KX)
     x_hat, f_hat = np.array([0.2, 0.4]), np.array([-1.0])
     alone = ctrl.command(x_hat, f_hat, [])
     crowd = ctrl.command(x_hat, f_hat, [(1.0, np.array([5.0]), np.array([-5.0]))])
@@ -100,14 +100,14 @@ def test_decentralised_ignores_neighbours():
 
 def test_compensation_off():
     """compensate=False leaves out -K_f f_hat."""
-    ctrl = Seed004Controller('seed004_decentralised', B, F, KX, compensate=False)
+    ctrl = OutputCoupledLaw('decentralised', B, F, KX, compensate=False)
     assert np.allclose(ctrl.command(np.ones(2), np.array([3.0]), []), -KX @ np.ones(2))
 
 
 def test_adaptive_law_follows_the_print():
     """d_i' = -tau sum_j a_ij y_i^T Xi (y_i - y_j) (Eq. (22)), forward Euler per period."""
-    ctrl = Seed004Controller('seed004_adaptive', B, F, KX, Ld=KG, Xi=XI, tau=0.5, d0=1.5,
-                             dt=0.1)
+    ctrl = OutputCoupledLaw('adaptive', B, F, KX, Ld=KG, Xi=XI, tau=0.5, d0=1.5,
+                            dt=0.1)
     consensus = [(1.0, np.array([0.3]), np.array([0.1])),
                  (2.0, np.array([0.3]), np.array([0.4]))]
     # y_i (s_j) paired with each sample; rel = 0.2 + 2 * (-0.1) = 0
@@ -126,15 +126,15 @@ def test_adaptive_law_follows_the_print():
 def test_bad_arguments():
     """Missing gains, bad shapes and non-positive parameters are ValueErrors."""
     with pytest.raises(ValueError, match='Kg'):
-        Seed004Controller('seed004_constant', B, F, KX)
+        OutputCoupledLaw('constant', B, F, KX)
     with pytest.raises(ValueError, match='Xi'):
-        Seed004Controller('seed004_adaptive', B, F, KX, Ld=KG)
+        OutputCoupledLaw('adaptive', B, F, KX, Ld=KG)
     with pytest.raises(ValueError, match='Kx'):
-        Seed004Controller('seed004_decentralised', B, F, np.ones((3, 2)))
+        OutputCoupledLaw('decentralised', B, F, np.ones((3, 2)))
     with pytest.raises(ValueError, match='g must be > 0'):
-        Seed004Controller('seed004_constant', B, F, KX, Kg=KG, g=0.0)
+        OutputCoupledLaw('constant', B, F, KX, Kg=KG, g=0.0)
     with pytest.raises(ValueError, match='unknown'):
-        Seed004Controller('seed000', B, F, KX)
+        OutputCoupledLaw('unknown', B, F, KX)
 
 
 def test_uio_f_hat_is_k_f_times_the_paper_estimate():
@@ -152,8 +152,8 @@ def _simulate_ideal(x0, steps, dt=0.02):
     A, Bm, C, Kx, Ld, Xi = _case2_matrices()
     lap = np.array([[2.0, -1, -1], [-1, 2, -1], [-1, -1, 2]])
     plants = [LinearPlant(A, Bm, np.zeros((4, 1)), C, x0=x, dt=dt) for x in x0]
-    ctrls = [Seed004Controller('seed004_adaptive', Bm, Bm, Kx, Ld=Ld, Xi=Xi, tau=1.0,
-                               d0=1.0, dt=dt) for _ in x0]
+    ctrls = [OutputCoupledLaw('adaptive', Bm, Bm, Kx, Ld=Ld, Xi=Xi, tau=1.0,
+                              d0=1.0, dt=dt) for _ in x0]
     d_hist, budget, rates = [], np.zeros(3), []
     for _ in range(steps):
         ys = [p.output() for p in plants]
@@ -210,9 +210,9 @@ def test_delay_pairing_uses_own_output_at_the_senders_stamp():
     seen = []
     original = agents[0].controller.command
 
-    def spy(x_hat, f_hat, consensus):
+    def spy(inp, consensus):
         seen.append((agents[0].tick, copy.deepcopy(consensus)))
-        return original(x_hat, f_hat, consensus)
+        return original(inp, consensus)
     agents[0].controller.command = spy
     outputs = {i: {} for i in range(3)}
     stamps = {}

@@ -1,0 +1,31 @@
+"""
+The vehicle slot: one module per simulated vehicle model (``core/registry.py``).
+
+A vehicle method's ``read(section, key, ctx)`` validates ``agents.model`` (``ctx``: a
+:class:`VehicleLoadContext`) and returns the model; its ``build(model, ctx)`` returns one
+agent's plant (``ctx``: a :class:`VehicleContext`) with ``x``, ``output()`` and
+``step(u_applied, w, xi=None)``. The model gives the observers and controllers its
+nominal matrices (``A``, ``B``, ``Cy``; ``n``, ``q``, ``p``).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ['VehicleContext', 'VehicleLoadContext']
+
+
+@dataclass(frozen=True)
+class VehicleLoadContext:
+    """What a vehicle reader checks against: ``run_grid``, the run's time grid."""
+
+    run_grid: np.ndarray
+
+
+@dataclass(frozen=True)
+class VehicleContext:
+    """One agent's plant: initial state ``x0``, period ``dt``, ``interaction`` on/off."""
+
+    x0: np.ndarray
+    dt: float
+    interaction: bool
