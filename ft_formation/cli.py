@@ -217,11 +217,11 @@ def _design_method(path: str):
 def cmd_design(args) -> int:
     """Design gains by a paper's LMIs (seed 000 Theorems 1-3, seed 004), re-check, write."""
     from ft_formation.core.gains_file import write_gains
-    from ft_formation.core.lmi import seed000
+    from ft_formation.design import delayed_consensus_hinf as seed000
     import numpy as np
     method = _design_method(args.scenario)
     if isinstance(method, str) and method.startswith('seed004'):
-        from ft_formation.core.lmi import seed004_scenario
+        from ft_formation.design import output_coupled_ftc_scenario as seed004_scenario
         if args.theorem or args.min_gamma or args.max_tau or args.gamma or args.tau_bar:
             raise ConfigError('design', '--theorem, --min-gamma, --max-tau, --gamma and '
                               '--tau-bar are seed 000 options', args.scenario)
@@ -235,7 +235,7 @@ def cmd_design(args) -> int:
     overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
     if args.theorem:
         overrides['method'] = f'seed000_theorem{args.theorem}'
-    problem = seed000.Seed000Problem.from_scenario(scenario, overrides)
+    problem = seed000.DelayedConsensusProblem.from_scenario(scenario, overrides)
     method = overrides.get('method') or spec.get('method', 'seed000_theorem1')
     theorem = seed000.METHODS[method]
     if problem.gamma is None and not args.min_gamma:

@@ -107,7 +107,7 @@ controller:
     K2: [[0.3360, 0.0699, 0, 0],
          [0, 0, 0.3360, 0.0699]]
 
-# Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
+# Parameters of 'ft-formation design' (design/delayed_consensus_hinf.py), validated by that tool.
 # Example 1 is designed with Theorem 1 (LMIs (26)-(27), one fixed mode, no faults, E = 0).
 design:
   H: [[1, 0, 0, 0], [0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)

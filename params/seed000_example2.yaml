@@ -141,7 +141,7 @@ controller:
   # 'ft-formation design' (Theorem 3, below) writes a gains file.
   gains: {design: default}
 
-# Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
+# Parameters of 'ft-formation design' (design/delayed_consensus_hinf.py), validated by that tool.
 design:
   H: [[1, 0, 0, 0], [0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
   method: seed000_theorem3

@@ -228,7 +228,7 @@ controller:
          [0, 0, 0.0011, 0.0044, 0, 0],
          [0, 0, 0, 0, 0.0004, 0.0059]]
 
-# Parameters of 'ft-formation design' (core/lmi/seed000.py), validated by that tool.
+# Parameters of 'ft-formation design' (design/delayed_consensus_hinf.py), validated by that tool.
 design:
   H: [[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
   method: seed000_theorem3

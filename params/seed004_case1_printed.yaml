@@ -38,7 +38,7 @@
 #   accelerations), so the paper's LMI for H, J1 is infeasible (Omega_c3 = He(-X5 C F)
 #   vanishes): the observer gains are our pole placement (core/uio.py design_placement,
 #   poles from -3 to -6). The LMI-infeasibility story of the printed case belongs to the
-#   design tool (ft-formation design, core/lmi/seed004*.py).
+#   design tool (ft-formation design, design/output_coupled_ftc_*.py).
 # * Not given by the paper (5.1.7), our choices: initial states (small angles, zero
 #   rates, below), duration 30 s (the last switch is at 20 s), rate 100 Hz, observer
 #   initial state = the true initial state (as every scenario here), no delay, no loss.

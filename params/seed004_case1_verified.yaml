@@ -11,7 +11,7 @@
 #   method seed004_theorem41 says why: rank(C F) < q makes Omega_c3 of LMI (15) vanish,
 #   and Q_c0 B = B Q~ (Eq. (20)) needs N_B^T A N_B Hurwitz, which fails).
 # * Gains from `ft-formation design params/seed004_case1_verified.yaml`
-#   (core/lmi/seed004_verified.py), four steps: (1) UIO H, J_1 with a FULL Lyapunov
+#   (design/output_coupled_ftc_verified.py), four steps: (1) UIO H, J_1 with a FULL Lyapunov
 #   matrix (not diag(P_c1, P_c2)), which lifts the rank(C F) condition; (2) K_x from the
 #   dual LMI He(A X - B Y) + 2 beta X < 0 (X = Q_c0^-1, Y = K_x X) instead of the
 #   equality (20); (3) K_g by a local search that speeds up the disagreement modes;
@@ -25,7 +25,7 @@ description: >-
   Seed 004, Case 1: three quadrotor attitude agents (yaw, pitch, roll), path graph
   2-1-3, motor-voltage faults f_12 and f_34, UIO with the fault re-parametrised onto
   range(B), constant-gain distributed FTC of Eq. (12) with gains of the package's
-  verified design (core/lmi/seed004_verified.py), certified for the whole closed loop.
+  verified design (design/output_coupled_ftc_verified.py), certified for the whole closed loop.
 duration: 30.0       # s; our choice (the paper gives no length; the last switch is at 20 s)
 rate: 100.0          # Hz; our choice (the paper simulates in continuous time)
 seed: 0

@@ -13,7 +13,7 @@
 # * The interaction bound of Assumption 2.2 is the provable Cauchy-Schwarz bound, not
 #   the printed L_a (x) C_a^T C_a (see interaction.bound).
 # * Gains from `ft-formation design params/seed004_case2_verified.yaml`
-#   (core/lmi/seed004_verified.py): (1) UIO with a full Lyapunov matrix and the
+#   (design/output_coupled_ftc_verified.py): (1) UIO with a full Lyapunov matrix and the
 #   interaction channel attenuated; (2) K_x by the dual LMI, robust to every xi within
 #   the bound; (3) L_d by a local search on the disagreement modes at d_i = alpha,
 #   Xi_d = C^T+ Q_d0 B L_d as in Theorem 4.2; (4) the bounded-real certificate of the

@@ -15,7 +15,7 @@ Prints LMI sizes and times for N = 2, 4, 6, 8: the exact channel-group reduction
 import argparse
 import time
 
-from ft_formation.core.lmi import seed000 as s0
+from ft_formation.design import delayed_consensus_hinf as s0
 import numpy as np
 
 
@@ -41,11 +41,11 @@ def example3(N):
     specs = [{'type': 'failure_distribution', 'agent': i + 1, 'channel': j + 1,
               'rho_min': 0.65 if i < N // 2 else 0.7, 'rho_tilde': 0.8, 'rho_max': 0.9,
               'serious_prob': 0.3} for i in range(N) for j in range(3)]
-    return s0.Seed000Problem(A=A, B=B, C=np.eye(6), H=H, E=0.5 * np.eye(6),
-                             G_a=0.5 * np.eye(6), laplacians=graphs, rates_low=low,
-                             rates_high=high, tau_bar=1.2, mu_bar=0.6, gamma=5.5, c4=0.8,
-                             deltas=(None, None, None),
-                             fault=s0.remark5_fault(specs, N, 3))
+    return s0.DelayedConsensusProblem(A=A, B=B, C=np.eye(6), H=H, E=0.5 * np.eye(6),
+                                      G_a=0.5 * np.eye(6), laplacians=graphs, rates_low=low,
+                                      rates_high=high, tau_bar=1.2, mu_bar=0.6, gamma=5.5, c4=0.8,
+                                      deltas=(None, None, None),
+                                      fault=s0.remark5_fault(specs, N, 3))
 
 
 def run(p, label, **kw):
@@ -81,11 +81,11 @@ def main():
             run(p, 'full, Clarabel default', reduce_channels=False, solvers=clarabel)
     print('decoupled variant: not applicable to Theorem 3 / several modes (Theorem 1, '
           'one mode, F = rho I only); Example 1 in test/test_lmi_seed000.py')
-    p1 = s0.Seed000Problem(A=np.kron(np.eye(2), [[0.0, 1.0], [0.0, 0.0]]),
-                           B=np.kron(np.eye(2), [[0.0], [1.0]]), C=np.eye(4),
-                           H=np.kron(np.eye(2), [[1.0, 0.0]]),
-                           laplacians=[laplacian([(i, (i - 1) % 8) for i in range(8)], 8)],
-                           tau_bar=0.4, mu_bar=0.2, gamma=12.5, c4=0.84, deltas=(0.8,))
+    ring = laplacian([(i, (i - 1) % 8) for i in range(8)], 8)
+    p1 = s0.DelayedConsensusProblem(A=np.kron(np.eye(2), [[0.0, 1.0], [0.0, 0.0]]),
+                                    B=np.kron(np.eye(2), [[0.0], [1.0]]), C=np.eye(4),
+                                    H=np.kron(np.eye(2), [[1.0, 0.0]]), laplacians=[ring],
+                                    tau_bar=0.4, mu_bar=0.2, gamma=12.5, c4=0.84, deltas=(0.8,))
     for dec in (False, True):
         t0 = time.perf_counter()
         res = s0.design(p1, 1, decouple=dec, reduce_channels=False)

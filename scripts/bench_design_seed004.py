@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """
-Benchmark of seed 004's verified design (core/lmi/seed004_verified.py; not a test).
+Benchmark of seed 004's verified design (design/output_coupled_ftc_verified.py; not a test).
 
 Times every step of the design for the paper's two cases and shows how the closed-loop
 certificate grows with the number of agents N:
@@ -18,8 +18,9 @@ Usage: ``python scripts/bench_design_seed004.py [--max-n1 9] [--max-n2 4]``.
 import argparse
 import time
 
-from ft_formation.core.lmi import seed004 as s4
-from ft_formation.core.lmi import seed004_verified as sv
+from ft_formation.design import output_coupled_ftc_lmi as s4
+from ft_formation.design import output_coupled_ftc_verified as sv
+from ft_formation.design import printed_cases
 import numpy as np
 
 
@@ -33,23 +34,23 @@ def path_laplacian(N):
 
 def case1(N):
     """Return Case 1's verified problem with N quadrotors on a path."""
-    pb = sv.case1_problem()
-    return s4.Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=path_laplacian(N),
-                             g=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx, Cecf=pb.Cecf)
+    pb = printed_cases.case1_problem()
+    return s4.OutputCoupledProblem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=path_laplacian(N),
+                                   g=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx, Cecf=pb.Cecf)
 
 
 def case2(N):
     """Return Case 2's problem with N machines (complete graph, Cauchy-Schwarz bound)."""
     from ft_formation.core.interaction import SinCoupling
-    pb = sv.case2_problem()
+    pb = printed_cases.case2_problem()
     w = np.full((N, N), 0.3)
     np.fill_diagonal(w, 0.0)
     ete = SinCoupling(pb.n, w, 0, 1, bound='cauchy_schwarz').ete()
     vals, vecs = np.linalg.eigh(ete)
     E = (vecs * np.sqrt(np.clip(vals, 0.0, None))) @ vecs.T
     lap = N * np.eye(N) - np.ones((N, N))
-    return s4.Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=lap, E=E,
-                             alpha=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx, Cecf=pb.Cecf)
+    return s4.OutputCoupledProblem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=lap, E=E,
+                                   alpha=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx, Cecf=pb.Cecf)
 
 
 def run(label, pb, **kw):

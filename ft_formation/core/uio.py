@@ -174,7 +174,7 @@ class DesignReport:
     obstructions : list of dict
         Structural obstructions found (:func:`structural_obstructions`).
     solve : object or None
-        ``SolveReport`` of the LMI (``ft_formation.core.lmi.certificate``), paper design.
+        ``SolveReport`` of the LMI (``ft_formation.design.certificate``), paper design.
     checks : list
         ``LmiCheck`` certificates of the recovered gains, paper design.
     eig_M : numpy.ndarray
@@ -537,7 +537,7 @@ def design_paper(aug: AugmentedSystem, gamma: float = 1.0, eps1: float = 100.0,
 
     Before solving, :func:`structural_obstructions` looks for the causes of
     infeasibility; the solver still runs, and the recovered gains are certified
-    (``ft_formation.core.lmi.certificate.certify``) on the LMI *re-evaluated* from
+    (``ft_formation.design.certificate.certify``) on the LMI *re-evaluated* from
     ``P_1, P_2, H, J_1`` in numpy.
 
     Parameters
@@ -576,7 +576,7 @@ def design_paper(aug: AugmentedSystem, gamma: float = 1.0, eps1: float = 100.0,
 
     """
     import cvxpy as cp
-    from ft_formation.core.lmi.certificate import certify, solve
+    from ft_formation.design.certificate import certify, solve
 
     gamma, eps1, ce, decay = _paper_parameters(aug, gamma, eps1, Ce, decay)
     n, q, p = aug.n, aug.q, aug.p

@@ -381,8 +381,8 @@ def design_section(scenario, search: bool = False, progress=None) -> list[str]:
     with ``search``, the largest certified ``tau_bar`` and the smallest ``gamma``. The
     designed gains then go through the same verification as the scenario's.
     """
-    from ft_formation.core.lmi import seed000 as lmi
-    problem = lmi.Seed000Problem.from_scenario(scenario)
+    from ft_formation.design import delayed_consensus_hinf as lmi
+    problem = lmi.DelayedConsensusProblem.from_scenario(scenario)
     theorem = lmi.METHODS[scenario.design.get('method', 'seed000_theorem1')]
     rows = ['## LMI design (seed 000, Theorem %d)' % theorem, '',
             '| question | paper | ours |', '|---|---|---|']

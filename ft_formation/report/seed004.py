@@ -7,7 +7,7 @@ given, compared with a ROS run of the same scenario):
 * ``printed``: the paper's printed gains with the hierarchical controller (Case 1:
   Eq. (12), Case 2: Eqs. (21)-(22));
 * ``decentralised``: the baseline of the paper's ref. [15] with the printed ``K_x``;
-* ``verified``: the package's verified design (``core/lmi/seed004_verified.py``);
+* ``verified``: the package's verified design (``design/output_coupled_ftc_verified.py``);
 * ``verified_decentralised``: the verified ``K_x`` without the neighbour term (built
   here from the verified scenario by switching ``controller.type`` to
   ``seed004_decentralised``, same gains file).
@@ -480,8 +480,8 @@ def observer_gains(scenario) -> tuple:
 
 
 def design_problem(verified):
-    """Return the :class:`Seed004Problem` of a case from its verified scenario file."""
-    from ft_formation.core.lmi import seed004_scenario as ss
+    """Return the :class:`OutputCoupledProblem` of a case from its verified scenario file."""
+    from ft_formation.design import output_coupled_ftc_scenario as ss
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', UserWarning)
         scenario, spec = ss.load_for_design(verified.file)
@@ -489,12 +489,12 @@ def design_problem(verified):
 
 
 def printed_formulations(case: int) -> list:
-    """Return ``[(design.method, Seed004Problem)]`` of the printed theorems of a case."""
-    from ft_formation.core.lmi import seed004 as s4
+    """Return ``[(design.method, OutputCoupledProblem)]`` of the printed theorems of a case."""
+    from ft_formation.design import printed_cases
     if _check_case(case) == 1:
-        return [('seed004_theorem41', s4.case1_printed())]
-    return [('seed004_theorem42', s4.case2_printed('thm42')),
-            ('seed004_corollary41', s4.case2_printed('cor41'))]
+        return [('seed004_theorem41', printed_cases.case1_printed())]
+    return [('seed004_theorem42', printed_cases.case2_printed('thm42')),
+            ('seed004_corollary41', printed_cases.case2_printed('cor41'))]
 
 
 def _coupling_gain(scenario) -> np.ndarray:
@@ -506,7 +506,7 @@ def _coupling_gain(scenario) -> np.ndarray:
 
 def slowest_eigenvalue(pb, scenario) -> complex:
     """Return the slowest eigenvalue of agents + UIOs (``xi = 0``, ``d_i = g = 1``)."""
-    from ft_formation.core.lmi import seed004 as s4
+    from ft_formation.design import output_coupled_ftc_lmi as s4
     H, J1 = observer_gains(scenario)
     mat = s4.closed_loop_matrix(pb, np.asarray(scenario.controller.Kx, float),
                                 _coupling_gain(scenario), H, J1)
@@ -555,7 +555,7 @@ def printed_certificate(case: int, pb, printed, trace=None):
     weights, the provable interaction bound); Case 2 over the box ``[min, max]`` of the
     ``d_i(t)`` of ``trace`` (the printed run), else ``[d0, d0]``.
     """
-    from ft_formation.core.lmi import seed004_verified as sv
+    from ft_formation.design import output_coupled_ftc_verified as sv
     H, J1 = observer_gains(printed)
     ctrl = printed.controller
     box = None
@@ -605,7 +605,7 @@ def design_section(case: int, scenarios: dict, traces: dict, solve: bool = False
         Try the closed-loop certificate of the printed gains (Case 2: about a minute).
     progress : callable, optional
         Called with a line of text.
-    pb : Seed004Problem, optional
+    pb : OutputCoupledProblem, optional
         The case's problem (default :func:`design_problem` of the verified scenario).
 
     Returns
@@ -618,7 +618,7 @@ def design_section(case: int, scenarios: dict, traces: dict, solve: bool = False
         file's), ``pb``.
 
     """
-    from ft_formation.core.lmi import seed004 as s4
+    from ft_formation.design import output_coupled_ftc_lmi as s4
     say = progress or (lambda line: None)
     facts = {'printed': {}, 'certificate': None, 'box': None}
     lines = ['## Design', '',
@@ -626,7 +626,8 @@ def design_section(case: int, scenarios: dict, traces: dict, solve: bool = False
              ('The solver was run on each printed LMI (`--search`).' if solve else
               'The solver was NOT run on the printed LMIs (that takes minutes; '
               '`ft-formation reproduce ... --search` runs it): the table gives the '
-              'structural proof of infeasibility from `core/lmi/seed004.diagnose`, each '
+              'structural proof of infeasibility from '
+              '`design/output_coupled_ftc_lmi.diagnose`, each '
               'cause a necessary condition of the LMI violated for every choice of the '
               'decision variables.'), '']
     for method, printed_pb in printed_formulations(case):

@@ -3,7 +3,7 @@ A verified design for seed 004's hierarchical FE/FTC, where the printed theorems
 
 Seed 004 (Liu, Jiang, Patton, Zhang, IEEE TCNS 2018) designs the UIO and the controller
 in one LMI: Theorem 4.1, LMI (15) with the equality ``Q_c0 B = B Q~_c0`` of Eq. (20), and
-Theorem 4.2 / Corollary 4.1, LMIs (25) / (31). :mod:`ft_formation.core.lmi.seed004`
+Theorem 4.2 / Corollary 4.1, LMIs (25) / (31). :mod:`ft_formation.design.output_coupled_ftc_lmi`
 shows them infeasible on both of the paper's cases, with the cause:
 
 * block-diagonal ``P_c = diag(P_c1, P_c2)`` needs ``rank(C F) = q`` (Case 1: ``C F = 0``);
@@ -56,10 +56,10 @@ import itertools
 from typing import Any
 
 import cvxpy as cp
-from ft_formation.core.lmi.blocks import CvxpyOps, NumpyOps, symmetric
-from ft_formation.core.lmi.certificate import certify, solve
-from ft_formation.core.lmi.seed004 import Seed004Problem
 from ft_formation.core.uio import augment, observer_matrices
+from ft_formation.design.certificate import certify, solve
+from ft_formation.design.lmi_blocks import CvxpyOps, NumpyOps, symmetric
+from ft_formation.design.output_coupled_ftc_lmi import OutputCoupledProblem
 import numpy as np
 import scipy.linalg
 
@@ -153,14 +153,14 @@ def _observer_lmi(aug, ce, xi_cols, v, ops, decay):
     return symmetric(blocks, dims, ops)
 
 
-def design_observer(pb: Seed004Problem, decay: float = 0.5, gain_bound: float = 100.0,
+def design_observer(pb: OutputCoupledProblem, decay: float = 0.5, gain_bound: float = 100.0,
                     with_interaction: bool | None = None) -> tuple:
     """
     Step 1: ``H, J_1`` of the UIO (seed 004, Eq. (4)) with a full Lyapunov matrix.
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         ``A, B, C, F`` and the weights ``C_ecx, C_ecf``.
     decay : float
         ``beta_o``: ``Re eig(M) < -beta_o``.
@@ -269,7 +269,7 @@ def design_state_feedback(A, B, decay: float = 0.5, x_max: float = 1e3, E0=None)
 
 
 # ------------------------------------------------------------ 3. neighbour gain
-def disagreement_abscissa(pb: Seed004Problem, Kx, Kg, g: float) -> float:
+def disagreement_abscissa(pb: OutputCoupledProblem, Kx, Kg, g: float) -> float:
     """
     Return ``max_k max Re eig(A - B K_x + g lambda_k B K_g C)`` over ``lambda_k > 0``.
 
@@ -285,7 +285,7 @@ def disagreement_abscissa(pb: Seed004Problem, Kx, Kg, g: float) -> float:
                for lam in lams)
 
 
-def design_coupling(pb: Seed004Problem, Kx, g: float, gain_bound: float = 2.0) -> tuple:
+def design_coupling(pb: OutputCoupledProblem, Kx, g: float, gain_bound: float = 2.0) -> tuple:
     """
     Step 3: ``K_g`` (or ``L_d`` with ``g = alpha``) speeding up the disagreement modes.
 
@@ -296,7 +296,7 @@ def design_coupling(pb: Seed004Problem, Kx, g: float, gain_bound: float = 2.0) -
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         Problem data.
     Kx : numpy.ndarray
         From :func:`design_state_feedback`.
@@ -340,7 +340,7 @@ def design_coupling(pb: Seed004Problem, Kx, g: float, gain_bound: float = 2.0) -
     return Kg, step
 
 
-def agent_interaction_bound(pb: Seed004Problem) -> np.ndarray | None:
+def agent_interaction_bound(pb: OutputCoupledProblem) -> np.ndarray | None:
     """
     Return ``E_0`` with ``E^T E <= I_N (x) E_0^T E_0`` (per-agent form of Assumption 2.2).
 
@@ -435,7 +435,7 @@ def _brl(blk, v, ops, ete, with_xi):
     return symmetric(blocks, dims, ops)
 
 
-def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
+def certify_closed_loop(pb: OutputCoupledProblem, Kx, Kg, H, J1, g: float = 1.0,
                         d_box: tuple | None = None, name: str = 'closed loop',
                         modal: bool = True) -> ClosedLoopCertificate:
     """
@@ -449,7 +449,7 @@ def certify_closed_loop(pb: Seed004Problem, Kx, Kg, H, J1, g: float = 1.0,
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         Problem data (``E``, weights).
     Kx, Kg, H, J1 : array_like
         The gains (``Kg`` = ``K_g`` of Eq. (12) or ``L_d`` of Eq. (21)).
@@ -630,7 +630,7 @@ class VerifiedDesign:
         return {k: np.asarray(v).tolist() for k, v in out.items() if v is not None}
 
 
-def design_verified(pb: Seed004Problem, law: str = 'constant', decay: float = 0.5,
+def design_verified(pb: OutputCoupledProblem, law: str = 'constant', decay: float = 0.5,
                     observer_decay: float = 0.5, observer_gain_bound: float = 1000.0,
                     coupling_gain_bound: float = 2.0, d_box: tuple = (0.0, 2.0),
                     progress=None) -> VerifiedDesign:
@@ -639,7 +639,7 @@ def design_verified(pb: Seed004Problem, law: str = 'constant', decay: float = 0.
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         Problem data (``g`` for the constant law, ``alpha`` for the node-based law).
     law : str
         ``'constant'`` (Theorem 4.1's controller, Eq. (12)) or ``'node'`` (Theorem 4.2's,
@@ -707,56 +707,3 @@ def _line(st: Step) -> str:
     margin = min(st.margins.values()) if st.margins else float('nan')
     return (f'{st.name}: {st.status} ({st.solver}, {st.time_s:.2f} s), LMI sizes '
             f'{st.sizes}, value {st.value:.4g}, min margin {margin:.2e}')
-
-
-# ----------------------------------------------------------------- paper's cases
-def case1_problem() -> Seed004Problem:
-    """
-    Return Case 1 (three quadrotors) for the verified design.
-
-    As printed (notes_004 Sec. 5.1: ``A``, ``B``, ``C = [I_3, 0]``, path graph, ``g = 1``,
-    the printed ``C_xc0, C_ecx``) except for one change: the fault is re-parametrised
-    onto range(B), ``F_r = B V`` with ``V = [[1, 1, 0], [1, -1, 0], [-1, 0, 1],
-    [-1, 0, -1]]`` (yaw, pitch and roll voltage patterns, orthogonal to null(B) =
-    ``1_4``; ``q = 3``), because the component of ``f`` along ``1_4`` has no effect on the
-    plant and no observer can estimate it (``M`` has an eigenvalue at 0 for every
-    ``H, J_1`` with ``F = B``; :func:`ft_formation.core.lmi.seed004.diagnose`).
-    ``C_ecf`` becomes ``C_ecf V = [2.5, 0, -0.5]``. The output matrix is the printed one:
-    the full ``P`` of step 1 does not need ``rank(C F) = q``. Same data as
-    ``params/seed004_case1_verified.yaml``.
-
-    Returns
-    -------
-    Seed004Problem
-        The problem.
-
-    """
-    from ft_formation.core.lmi import seed004 as s4
-
-    pb = s4.case1_printed()
-    V = np.array([[1.0, 1, 0], [1, -1, 0], [-1, 0, 1], [-1, 0, -1]])
-    return Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.B @ V, laplacian=pb.laplacian,
-                          gamma=pb.gamma, g=1.0, Cxc0=pb.Cxc0, Cecx=pb.Cecx,
-                          Cecf=pb.Cecf @ V, name='case 1 verified')
-
-
-def case2_problem() -> Seed004Problem:
-    """
-    Return Case 2 (three-machine power system) for the verified design.
-
-    The data of :func:`ft_formation.core.lmi.seed004.case2_printed` (``A(4,2) = -0.6366``,
-    ``C = [e_1, e_4]^T`` and ``C_edx = [1, 1, 0.11, 0]`` are the notes' readings),
-    ``alpha = 1``, node-based law.
-
-    Returns
-    -------
-    Seed004Problem
-        The problem.
-
-    """
-    from ft_formation.core.lmi import seed004 as s4
-
-    pb = s4.case2_printed()
-    return Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=pb.laplacian, E=pb.E,
-                          gamma=pb.gamma, alpha=pb.alpha, Cxc0=pb.Cxc0, Cecx=pb.Cecx,
-                          Cecf=pb.Cecf, name='case 2 verified')

@@ -1,7 +1,8 @@
-"""Tests of seed 004's Theorem 4.1 design (ft_formation.core.lmi.seed004)."""
+"""Tests of seed 004's Theorem 4.1 design (ft_formation.design.output_coupled_ftc_lmi)."""
 
-from ft_formation.core.lmi import seed004 as s4
-from ft_formation.core.lmi.certificate import certify
+from ft_formation.design import output_coupled_ftc_lmi as s4
+from ft_formation.design import printed_cases
+from ft_formation.design.certificate import certify
 import numpy as np
 import pytest
 
@@ -11,7 +12,7 @@ def toy(**kw):
             'laplacian': [[1.0, -1.0], [-1.0, 1.0]], 'gamma': 100.0, 'eps1': 100.0,
             'eps2': 100.0, 'Cxc0': [[0.0]], 'Cecx': [[0.0]], 'Cecf': [[0.0]]}
     data.update(kw)
-    return s4.Seed004Problem(**data)
+    return s4.OutputCoupledProblem(**data)
 
 
 def kinds(pb):
@@ -19,7 +20,7 @@ def kinds(pb):
 
 
 def test_case1_printed_infeasible_with_causes():
-    pb = s4.case1_printed()
+    pb = printed_cases.case1_printed()
     found = kinds(pb)
     assert found['CF_rank']['rank_CF'] == 0
     assert found['CF_rank']['CFv_norm'] < 1e-12
@@ -33,14 +34,14 @@ def test_case1_printed_infeasible_with_causes():
 
 
 def test_case2_printed_forces_A_hurwitz():
-    found = kinds(s4.case2_printed())
+    found = kinds(printed_cases.case2_printed())
     d = found['A_not_hurwitz']
     assert abs(d['eigenvalue']) < 1e-9 and d['Av_norm'] < 1e-12
     assert abs(d['quad_form_random_Q0']) < 1e-9
     assert 'A Hurwitz' in d['message']
 
 
-@pytest.mark.parametrize('make', [s4.case1_corrected, s4.case2_corrected])
+@pytest.mark.parametrize('make', [printed_cases.case1_corrected, printed_cases.case2_corrected])
 def test_corrected_cases_blocked_by_equality(make):
     # Honest result: with Q_c0 B = B Q~ the projection N_B^T A N_B has an eigenvalue 0
     # in both cases, so Theorem 4.1 stays infeasible (see module / report).
@@ -94,7 +95,7 @@ def test_bad_inputs(kw, text):
 
 
 def test_case2_theorem42_printed_refused_with_cause():
-    pb = s4.case2_printed('thm42')
+    pb = printed_cases.case2_printed('thm42')
     found = kinds(pb)
     assert 'LMI (25)' in found['A_not_hurwitz']['message']
     # The solve itself takes minutes for LMI (25) (the CLI runs it); the proof suffices.
@@ -104,7 +105,7 @@ def test_case2_theorem42_printed_refused_with_cause():
 
 
 def test_theorem42_lmi_shape_and_lambda_column():
-    pb = s4.case2_printed('thm42')
+    pb = printed_cases.case2_printed('thm42')
     rng = np.random.default_rng(3)
     vals = s4._random_values(pb, rng)
     lmi = s4.lmi_matrices(pb, vals)[0]

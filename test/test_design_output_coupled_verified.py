@@ -1,8 +1,9 @@
-"""Tests of the verified seed 004 design (ft_formation.core.lmi.seed004_verified)."""
+"""Tests of the verified seed 004 design (ft_formation.design.output_coupled_ftc_verified)."""
 
-from ft_formation.core.lmi import seed004 as s4
-from ft_formation.core.lmi import seed004_verified as v
 from ft_formation.core.uio import augment, observer_matrices
+from ft_formation.design import output_coupled_ftc_lmi as s4
+from ft_formation.design import output_coupled_ftc_verified as v
+from ft_formation.design import printed_cases
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ def toy(**kw):
             'laplacian': [[1.0, -1.0], [-1.0, 1.0]], 'Cxc0': [[1.0]], 'Cecx': [[0.0]],
             'Cecf': [[0.5]]}
     data.update(kw)
-    return s4.Seed004Problem(**data)
+    return s4.OutputCoupledProblem(**data)
 
 
 def full_matrix(pb, Kx, Kg, H, J1, dvec):
@@ -70,7 +71,7 @@ def test_state_feedback_decay_and_gain_bound():
 
 
 def test_case1_printed_output_matrix_observer_feasible_with_full_P():
-    pb = v.case1_problem()
+    pb = printed_cases.case1_problem()
     # The printed block-diagonal P cannot work here (rank C F_r = 0) ...
     assert any('rank(C F) = 0' in line for line in s4.diagnose(pb))
     # ... the full P can.
@@ -81,7 +82,7 @@ def test_case1_printed_output_matrix_observer_feasible_with_full_P():
 
 
 def test_case1_design_and_lower_bound_by_decentralised_mode():
-    res = v.design_verified(v.case1_problem(), observer_gain_bound=1000.0)
+    res = v.design_verified(printed_cases.case1_problem(), observer_gain_bound=1000.0)
     assert res.feasible, res.reason
     # The mode 1 (x) x_0 does not see K_g, so the network gain cannot fall below the
     # decentralised one (module docstring); both are certified upper bounds from the same
@@ -91,12 +92,12 @@ def test_case1_design_and_lower_bound_by_decentralised_mode():
 
 
 def test_case2_node_law_certified_on_box_and_cancellation_reported():
-    res = v.design_verified(v.case2_problem(), law='node', decay=2.0, observer_decay=2.0,
-                            observer_gain_bound=1e4, d_box=(0.0, 2.0))
+    res = v.design_verified(printed_cases.case2_problem(), law='node', decay=2.0,
+                            observer_decay=2.0, observer_gain_bound=1e4, d_box=(0.0, 2.0))
     assert res.feasible, res.reason
     assert len(res.certificate.vertices) == 8
     assert 0.0 <= res.cancellation_residual <= 1.0
-    pb = v.case2_problem()
+    pb = printed_cases.case2_problem()
     qbl = res.Q0 @ pb.B @ res.Kg
     np.testing.assert_allclose(res.Xi, np.linalg.pinv(pb.C.T) @ qbl, atol=1e-12)
     resid = np.linalg.norm(qbl - pb.C.T @ res.Xi) / np.linalg.norm(qbl)
@@ -106,7 +107,7 @@ def test_case2_node_law_certified_on_box_and_cancellation_reported():
 def test_weak_design_fails_certificate_with_interaction():
     # Case 2 with the slow defaults: the loop xi -> observer error -> K e -> x -> xi has
     # small-gain 1.2 > 1, and the S-procedure certificate must not pass.
-    res = v.design_verified(v.case2_problem(), law='constant', decay=0.5,
+    res = v.design_verified(printed_cases.case2_problem(), law='constant', decay=0.5,
                             observer_decay=0.5, observer_gain_bound=1000.0)
     assert not res.feasible
 
@@ -118,8 +119,8 @@ def test_interaction_bound_dominates(scale, a, b):
     w, u = np.linalg.eigh(la)
     root = u @ np.diag(np.sqrt(np.clip(w, 0, None))) @ u.T
     ca = np.array([[1.0, 0.0, 0.0]])
-    pb = s4.Seed004Problem(A=np.eye(3) * -1, B=np.eye(3), C=np.eye(3), F=np.eye(3),
-                           laplacian=[[1.0, -1.0], [-1.0, 1.0]], E=np.kron(root, ca))
+    pb = s4.OutputCoupledProblem(A=np.eye(3) * -1, B=np.eye(3), C=np.eye(3), F=np.eye(3),
+                                 laplacian=[[1.0, -1.0], [-1.0, 1.0]], E=np.kron(root, ca))
     E0 = v.agent_interaction_bound(pb)
     gap = np.kron(np.eye(2), E0.T @ E0) - pb.E.T @ pb.E
     assert np.linalg.eigvalsh(gap).min() >= -1e-9 * max(1.0, np.abs(gap).max())
@@ -152,7 +153,7 @@ def test_modal_certificate_equals_the_full_one():
     from pathlib import Path
     gains, _ = read_seed004_gains(Path(__file__).resolve().parents[1] / 'params' / 'gains'
                                   / 'seed004_case1_verified.yaml')
-    pb = v.case1_problem()
+    pb = printed_cases.case1_problem()
     args = (pb, gains['Kx'], gains['Kg'], gains['H'], gains['J1'])
     modal = v.certify_closed_loop(*args, modal=True)
     full = v.certify_closed_loop(*args, modal=False)

@@ -57,7 +57,7 @@ Readings of the garbled LMI (notes_004 Sec. 3.1), each also next to the code:
   although they belong to the eigenbasis of ``L``; the notes flag this).
 * Both Young-bound forms (25) and (31) keep ``I (x) He(Q_d0 A)`` alone in the (1, 1)
   block, so they need ``A`` Hurwitz (:func:`diagnose`); the verified route that replaces
-  them is :mod:`ft_formation.core.lmi.seed004_verified`.
+  them is :mod:`ft_formation.design.output_coupled_ftc_verified`.
 """
 
 from __future__ import annotations
@@ -66,15 +66,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import cvxpy as cp
-from ft_formation.core.lmi.blocks import CvxpyOps, NumpyOps, symmetric
-from ft_formation.core.lmi.certificate import certify, solve
 from ft_formation.core.uio import augment, observer_matrices, structural_obstructions
+from ft_formation.design.certificate import certify, solve
+from ft_formation.design.lmi_blocks import CvxpyOps, NumpyOps, symmetric
 import numpy as np
 import scipy.linalg
 
-__all__ = ['Seed004Problem', 'Seed004Result', 'lmi_matrices', 'values_from_gains',
-           'design_constant_gain', 'diagnose', 'diagnose_details', 'closed_loop_matrix',
-           'case1_printed', 'case1_corrected', 'case2_printed', 'case2_corrected']
+__all__ = ['OutputCoupledProblem', 'OutputCoupledResult', 'lmi_matrices', 'values_from_gains',
+           'design_constant_gain', 'diagnose', 'diagnose_details', 'closed_loop_matrix']
 
 _TOL = 1e-9
 #: Clarabel's chordal decomposition panics (Rust index error) on these block patterns;
@@ -103,7 +102,7 @@ def _mat(value: Any, name: str, rows: int | None = None, cols: int | None = None
 
 
 @dataclass
-class Seed004Problem:
+class OutputCoupledProblem:
     """
     Data of seed 004, Theorem 4.1 (or the printed Corollary 4.1).
 
@@ -206,7 +205,7 @@ class Seed004Problem:
 
 
 @dataclass
-class Seed004Result:
+class OutputCoupledResult:
     """
     Outcome of :func:`design_constant_gain`.
 
@@ -261,14 +260,14 @@ def _he(x):
     return x + x.T
 
 
-def lmi_matrices(pb: Seed004Problem, v: dict, backend: str = 'numpy', modal: bool = False
+def lmi_matrices(pb: OutputCoupledProblem, v: dict, backend: str = 'numpy', modal: bool = False
                  ) -> list[tuple[str, Any, str]]:
     """
     Return LMI (15) (or (31)) and the positivity conditions as ``(name, matrix, sense)``.
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
     v : dict
         ``Q0, P1, P2, X3, X4, X5, X6`` and, for ``'thm41'``, ``W1 = Q_c0 B K_x`` and
@@ -309,7 +308,7 @@ def lmi_matrices(pb: Seed004Problem, v: dict, backend: str = 'numpy', modal: boo
     return _lmi_core(pb, v, ops, pb.laplacian, pb.E.T @ pb.E)
 
 
-def _modal_basis(pb: Seed004Problem):
+def _modal_basis(pb: OutputCoupledProblem):
     """
     Return the modal basis of L that also block-diagonalises ``E^T E``, or ``None``.
 
@@ -334,7 +333,7 @@ def _modal_basis(pb: Seed004Problem):
     return U
 
 
-def _lmi_core(pb: Seed004Problem, v: dict, ops, lap: np.ndarray, ete: np.ndarray
+def _lmi_core(pb: OutputCoupledProblem, v: dict, ops, lap: np.ndarray, ete: np.ndarray
               ) -> list[tuple[str, Any, str]]:
     A, B, C, F = pb.A, pb.B, pb.C, pb.F
     n, q, r = pb.n, pb.q, pb.r
@@ -413,7 +412,7 @@ def _lmi_core(pb: Seed004Problem, v: dict, ops, lap: np.ndarray, ete: np.ndarray
     return out
 
 
-def values_from_gains(pb: Seed004Problem, Q0, P1, P2, Kx, Kg, H, J1, Ld=None) -> dict:
+def values_from_gains(pb: OutputCoupledProblem, Q0, P1, P2, Kx, Kg, H, J1, Ld=None) -> dict:
     """
     Build the numpy values of :func:`lmi_matrices` from the *recovered* gains.
 
@@ -423,7 +422,7 @@ def values_from_gains(pb: Seed004Problem, Q0, P1, P2, Kx, Kg, H, J1, Ld=None) ->
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
     Q0, P1, P2 : numpy.ndarray
         Lyapunov blocks.
@@ -449,7 +448,7 @@ def values_from_gains(pb: Seed004Problem, Q0, P1, P2, Kx, Kg, H, J1, Ld=None) ->
     return v
 
 
-def closed_loop_matrix(pb: Seed004Problem, Kx, Kg, H, J1) -> np.ndarray:
+def closed_loop_matrix(pb: OutputCoupledProblem, Kx, Kg, H, J1) -> np.ndarray:
     """
     Return the block closed-loop matrix of N agents + N UIOs (``xi = 0``, ``f = 0``).
 
@@ -459,7 +458,7 @@ def closed_loop_matrix(pb: Seed004Problem, Kx, Kg, H, J1) -> np.ndarray:
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
     Kx, Kg, H, J1 : numpy.ndarray
         Gains.
@@ -487,13 +486,13 @@ def closed_loop_matrix(pb: Seed004Problem, Kx, Kg, H, J1) -> np.ndarray:
     return np.block([[xx, xz], [zx, zz]])
 
 
-def diagnose_details(pb: Seed004Problem) -> list[dict]:
+def diagnose_details(pb: OutputCoupledProblem) -> list[dict]:
     """
     Structural causes of infeasibility of the problem's formulation, with evidence.
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
 
     Returns
@@ -608,7 +607,7 @@ def diagnose_details(pb: Seed004Problem) -> list[dict]:
     return out
 
 
-def diagnose(pb: Seed004Problem) -> list[str]:
+def diagnose(pb: OutputCoupledProblem) -> list[str]:
     """
     Return the structural causes of infeasibility, one line each, with the numbers.
 
@@ -620,7 +619,7 @@ def diagnose(pb: Seed004Problem) -> list[str]:
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
 
     Returns
@@ -651,7 +650,7 @@ def _random_spd(k: int, rng) -> np.ndarray:
     return x @ x.T + k * np.eye(k)
 
 
-def _random_values(pb: Seed004Problem, rng) -> dict:
+def _random_values(pb: OutputCoupledProblem, rng) -> dict:
     n, m, p, q = pb.n, pb.m, pb.p, pb.q
     v = {'Q0': _random_spd(n, rng), 'P1': _random_spd(n, rng), 'P2': _random_spd(q, rng),
          'X3': rng.standard_normal((n, p)), 'X4': rng.standard_normal((n, p)),
@@ -667,17 +666,17 @@ def _random_values(pb: Seed004Problem, rng) -> dict:
 _PROOFS = ('CF_rank', 'unobservable_mode', 'A_not_hurwitz', 'equality_projection')
 
 
-def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: bool = True
-                         ) -> Seed004Result:
+def design_constant_gain(pb: OutputCoupledProblem, solvers=_SOLVERS, solve_if_proven: bool = True
+                         ) -> OutputCoupledResult:
     """
     Solve seed 004, Theorem 4.1 (LMI (15) with (20)), or the printed (31), and certify.
 
     Parameters
     ----------
-    pb : Seed004Problem
+    pb : OutputCoupledProblem
         The problem.
     solvers : sequence
-        cvxpy solvers for :func:`ft_formation.core.lmi.certificate.solve`.
+        cvxpy solvers for :func:`ft_formation.design.certificate.solve`.
     solve_if_proven : bool
         Run the solver even when :func:`diagnose_details` has already proved the LMI
         infeasible (a necessary condition violated: ``CF_rank``, ``unobservable_mode``,
@@ -687,7 +686,7 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: 
 
     Returns
     -------
-    Seed004Result
+    OutputCoupledResult
         ``feasible`` only when the re-check with the recovered gains holds; otherwise
         ``reason`` gives the structural diagnosis and the solver status.
 
@@ -696,7 +695,7 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: 
     details = diagnose_details(pb)
     diag = [d['message'] for d in details]
     if not solve_if_proven and any(d['kind'] in _PROOFS for d in details):
-        res = Seed004Result(False, diagnosis=diag, lambda2=pb.lambda2, Kf=pb.Kf)
+        res = OutputCoupledResult(False, diagnosis=diag, lambda2=pb.lambda2, Kf=pb.Kf)
         cause = '; '.join(diag)
         res.reason = f'{pb.formulation}: not solved: proven infeasible; cause: {cause}'
         return res
@@ -726,7 +725,7 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: 
             cons.append(sym >> pb.margin * np.eye(k))
     problem = cp.Problem(objective, cons)
     report = solve(problem, solvers=solvers)
-    res = Seed004Result(False, solve=report, diagnosis=diag, lambda2=pb.lambda2, Kf=pb.Kf)
+    res = OutputCoupledResult(False, solve=report, diagnosis=diag, lambda2=pb.lambda2, Kf=pb.Kf)
     if not report.feasible or v['Q0'].value is None:
         cause = '; '.join(diag) if diag else 'no structural cause found'
         res.reason = (f'{pb.formulation}: solver status {report.status!r} ({report.solver}); '
@@ -762,123 +761,3 @@ def design_constant_gain(pb: Seed004Problem, solvers=_SOLVERS, solve_if_proven: 
 
 
 # ----------------------------------------------------------------- paper's cases
-_B1 = np.array([[0.0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0],
-                [-0.0326, -0.0326, 0.0326, 0.0326],
-                [0.4235, -0.4235, 0, 0], [0, 0, 0.4235, -0.4235]])
-_A1 = np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 6))]])
-_L1 = np.array([[2.0, -1, -1], [-1, 1, 0], [-1, 0, 1]])
-_CXC1 = np.array([[1.0, 0, 1, 1, 0, 1]])
-_CECX1 = np.array([[1.0, 1, 1, 0, 1, 1]])
-_CECF1 = np.array([[1.5, 1.5, 0, 0.5]])
-
-
-def case1_printed() -> Seed004Problem:
-    """
-    Return Case 1 as printed (notes_004 Sec. 5.1): 3 quadrotors, Theorem 4.1.
-
-    ``C = [I_3, 0]``, ``F = B`` (q = 4), ``xi = 0``, ``gamma_c = 0.1``,
-    ``g = eps_1c = eps_2c = 1``.
-
-    Returns
-    -------
-    Seed004Problem
-        The printed problem.
-
-    """
-    return Seed004Problem(A=_A1, B=_B1, C=np.hstack([np.eye(3), np.zeros((3, 3))]), F=_B1,
-                          laplacian=_L1, gamma=0.1, eps1=1.0, eps2=1.0, g=1.0, Cxc0=_CXC1,
-                          Cecx=_CECX1, Cecf=_CECF1, name='case 1 printed')
-
-
-def case1_corrected() -> Seed004Problem:
-    """
-    Return the corrected Case 1.
-
-    Changes (departures from the paper, notes Sec. 6.3 item 1, options (b)):
-
-    * **Fault re-parametrised onto range(B):** ``B = U S V^T`` has rank 3, the fault
-      along ``1_4`` (null(B)) has no effect and cannot be estimated; ``F_r = B V_3``
-      (6 x 3, full column rank, ``f_r = V_3^T f``), ``q = 3``; ``C_ecf`` becomes
-      ``C_ecf V_3`` (same weight on the identifiable part).
-    * **Output matrix ``C = I_6``** (angles and rates, i.e. gyros added): ``rank(C F_r) =
-      3 = q``, so ``Omega_c3`` can be negative definite.
-
-    Everything else as printed.
-
-    Returns
-    -------
-    Seed004Problem
-        The corrected problem.
-
-    """
-    _, _, vt = np.linalg.svd(_B1)
-    v3 = vt[:3].T
-    return Seed004Problem(A=_A1, B=_B1, C=np.eye(6), F=_B1 @ v3, laplacian=_L1, gamma=0.1,
-                          eps1=1.0, eps2=1.0, g=1.0, Cxc0=_CXC1, Cecx=_CECX1,
-                          Cecf=_CECF1 @ v3, name='case 1 corrected')
-
-
-_A2 = np.array([[0.0, 1, 0, 0], [0, -0.2941, 30.7999, 0], [0, 0, -2.8571, 2.8571],
-                [0, -0.6366, 0, -10]])     # A(4,2) = -0.6366 as the notes restore (Sec. 5.2.2)
-_B2 = np.array([[0.0], [0], [0], [10]])
-_C2 = np.array([[1.0, 0, 0, 0], [0, 0, 0, 1]])   # not printed; the notes' minimal choice
-_L2 = np.array([[2.0, -1, -1], [-1, 2, -1], [-1, -1, 2]])
-_LA = np.array([[0.6598, -0.3299, -0.3299], [-0.2772, 0.5544, -0.2772],
-                [-0.3299, -0.2772, 0.6071]])
-
-
-def _case2_E() -> np.ndarray:
-    """Return ``E`` with ``E^T E = psd(sym(L_a)) (x) C_a^T C_a`` (notes Sec. 5.2.4)."""
-    w, u = np.linalg.eigh(0.5 * (_LA + _LA.T))
-    root = u @ np.diag(np.sqrt(np.clip(w, 0.0, None))) @ u.T
-    ca = np.array([[1.0, 0, 0, 0]])
-    return np.kron(root, ca)
-
-
-def case2_printed(formulation: str = 'cor41') -> Seed004Problem:
-    """
-    Return Case 2 as printed (notes Sec. 5.2): 3-machine power system, Corollary 4.1.
-
-    ``C`` (not printed) and ``C_edx`` (garbled) are the notes' choices ``[e_1; e_4]^T``
-    and ``[1 1 0.11 0]``; ``E^T E = sym(L_a)`` clipped to PSD ``(x) C_a^T C_a``;
-    ``gamma_d = 0.1``, ``alpha = eps_1d = eps_2d = 1``.
-
-    Parameters
-    ----------
-    formulation : str
-        ``'cor41'`` (Corollary 4.1, LMI (31)) or ``'thm42'`` (Theorem 4.2, LMI (25)).
-
-    Returns
-    -------
-    Seed004Problem
-        The printed problem.
-
-    """
-    return Seed004Problem(A=_A2, B=_B2, C=_C2, F=_B2, laplacian=_L2, E=_case2_E(),
-                          gamma=0.1, eps1=1.0, eps2=1.0, g=1.0, alpha=1.0,
-                          Cxc0=np.array([[0.01, 0.1, 0.15, 1.0]]),
-                          Cecx=np.array([[1.0, 1, 0.11, 0]]), Cecf=np.array([[0.1]]),
-                          formulation=formulation, name=f'case 2 printed ({formulation})')
-
-
-def case2_corrected() -> Seed004Problem:
-    """
-    Return the corrected Case 2: the same data under Theorem 4.1, LMI (15) + (20).
-
-    Change: the controller block keeps ``-He(B X_1)`` through the change of variables
-    ``X_1 = Q~ K_x`` with ``Q_c0 B = B Q~`` (Theorem 4.1) instead of Corollary 4.1's Young
-    bounds, so an unstable/marginal ``A`` can be stabilised; the node-based gain is
-    frozen at ``d_i = alpha = 1`` (``g K_g = alpha L_d``, the constant-gain law the paper
-    reduces (29) to).
-
-    Returns
-    -------
-    Seed004Problem
-        The corrected problem (formulation ``'thm41'``).
-
-    """
-    pb = case2_printed()
-    return Seed004Problem(A=pb.A, B=pb.B, C=pb.C, F=pb.F, laplacian=pb.laplacian, E=pb.E,
-                          gamma=pb.gamma, eps1=pb.eps1, eps2=pb.eps2, g=1.0, Cxc0=pb.Cxc0,
-                          Cecx=pb.Cecx, Cecf=pb.Cecf, formulation='thm41',
-                          name='case 2 corrected')

@@ -1,12 +1,12 @@
-"""Tests of seed 000's LMI designs (ft_formation.core.lmi.seed000), Theorems 1-3."""
+"""Tests of seed 000's LMI designs (ft_formation.design.delayed_consensus_hinf), Theorems 1-3."""
 
 import dataclasses
 
 import cvxpy as cp
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.gains import check_gains
-from ft_formation.core.lmi import seed000 as s0
 from ft_formation.core.scenario import load_scenario
+from ft_formation.design import delayed_consensus_hinf as s0
 import numpy as np
 import pytest
 
@@ -25,14 +25,14 @@ def example1(**kw):
     data = {'A': A4, 'B': B4, 'C': np.eye(4), 'H': H4, 'laplacians': [L_EX1], 'tau_bar': 0.4,
             'mu_bar': 0.2, 'gamma': 12.5, 'c4': 0.84, 'deltas': (0.8, None, None)}
     data.update(kw)
-    return s0.Seed000Problem(**data)
+    return s0.DelayedConsensusProblem(**data)
 
 
 def pair(**kw):
     data = {'A': A2, 'B': B2, 'C': np.eye(2), 'H': np.array([[1.0, 0.0]]),
             'laplacians': [L_PAIR], 'tau_bar': 0.5, 'mu_bar': 0.0, 'gamma': 10.0}
     data.update(kw)
-    return s0.Seed000Problem(**data)
+    return s0.DelayedConsensusProblem(**data)
 
 
 def simulate(p, K1s, K2s, mode=0, tau=None, T=12.0, dt=1e-3, rho=None):
@@ -164,7 +164,7 @@ def test_theorem2_and_3_small():
 
 def test_from_scenario_and_bad_keys():
     sc = load_scenario('params/seed000_example1.yaml')
-    p = s0.Seed000Problem.from_scenario(sc)
+    p = s0.DelayedConsensusProblem.from_scenario(sc)
     assert p.tau_bar == 0.4 and p.gamma == 12.5 and p.deltas[0] == 0.8
     bad = [({'tau_bar': None}, 'design.tau_bar'), ({'mu_bar': 1.0}, 'design.mu_bar'),
            ({'bogus': 1}, 'design.bogus'), ({'E': [[1, 0]], 'G_a': [[1, 0]]}, 'design.E'),
@@ -174,5 +174,5 @@ def test_from_scenario_and_bad_keys():
         spec.update(change)
         spec = {k: v for k, v in spec.items() if v is not None}
         with pytest.raises(ConfigError) as err:
-            s0.Seed000Problem.from_scenario(dataclasses.replace(sc, design=spec))
+            s0.DelayedConsensusProblem.from_scenario(dataclasses.replace(sc, design=spec))
         assert err.value.key == key

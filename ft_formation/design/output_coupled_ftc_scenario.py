@@ -6,7 +6,7 @@ A scenario whose ``design.method`` starts with ``seed004_`` is designed here:
 * ``seed004_theorem41``: the printed Theorem 4.1, LMI (15) with Eq. (20);
 * ``seed004_theorem42``: the printed Theorem 4.2, LMI (25);
 * ``seed004_corollary41``: the printed Corollary 4.1, LMI (31);
-* ``seed004_verified``: :mod:`ft_formation.core.lmi.seed004_verified` (the law follows
+* ``seed004_verified``: :mod:`ft_formation.design.output_coupled_ftc_verified` (the law follows
   ``controller.type``: ``seed004_adaptive`` is the node-based law, else the constant one).
 
 The agent data come from the scenario (``agents.model``: ``A``, ``B``, ``Cy`` as the
@@ -25,14 +25,15 @@ from typing import Any, Callable
 import warnings
 
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.lmi import seed004 as s4
-from ft_formation.core.lmi import seed004_verified as sv
+from ft_formation.design import output_coupled_ftc_lmi as s4
+from ft_formation.design import output_coupled_ftc_verified as sv
 import numpy as np
 
 __all__ = ['METHODS', 'load_for_design', 'problem_from_scenario', 'run']
 
-#: ``design.method`` -> formulation of :class:`~ft_formation.core.lmi.seed004.Seed004Problem`
-#: (``None``: the verified design).
+#: ``design.method`` -> formulation of
+#: :class:`~ft_formation.design.output_coupled_ftc_lmi.OutputCoupledProblem` (``None``: the
+#: verified design).
 METHODS = {'seed004_theorem41': 'thm41', 'seed004_theorem42': 'thm42',
            'seed004_corollary41': 'cor41', 'seed004_verified': None}
 _KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cecf',
@@ -129,9 +130,9 @@ def _positive(spec: dict, key: str, default: float) -> float:
     return val
 
 
-def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
+def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
     """
-    Build the :class:`~ft_formation.core.lmi.seed004.Seed004Problem` of a scenario.
+    Build the output-coupled FTC problem (``OutputCoupledProblem``) of a scenario.
 
     Parameters
     ----------
@@ -142,7 +143,7 @@ def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
 
     Returns
     -------
-    Seed004Problem
+    OutputCoupledProblem
         The problem (formulation from ``design.method``).
 
     Raises
@@ -178,7 +179,7 @@ def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
         E = (u * np.sqrt(np.clip(w, 0.0, None))) @ u.T      # E^T E = ete, E symmetric
     formulation = METHODS[method] or 'thm41'
     try:
-        return s4.Seed004Problem(
+        return s4.OutputCoupledProblem(
             A=model.A, B=model.B, C=model.Cy, F=F,
             laplacian=scenario.graphs[0].laplacian(), E=E,
             gamma=_positive(spec, 'gamma', 0.1), eps1=_positive(spec, 'eps1', 1.0),

@@ -1,7 +1,7 @@
-"""Tests of the generic LMI certificate (ft_formation.core.lmi.certificate)."""
+"""Tests of the generic LMI certificate (ft_formation.design.certificate)."""
 
 import cvxpy as cp
-from ft_formation.core.lmi.certificate import certify, solve
+from ft_formation.design.certificate import certify, solve
 import numpy as np
 import pytest
 

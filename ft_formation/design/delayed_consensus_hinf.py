@@ -106,11 +106,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import cvxpy as cp
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.lmi.blocks import CvxpyOps, NumpyOps, symmetric
-from ft_formation.core.lmi.certificate import certify, LmiCheck, solve, SolveReport
+from ft_formation.design.certificate import certify, LmiCheck, solve, SolveReport
+from ft_formation.design.lmi_blocks import CvxpyOps, NumpyOps, symmetric
 import numpy as np
 
-__all__ = ['Seed000Problem', 'DesignResult', 'design', 'recheck', 'lmi_matrices',
+__all__ = ['DelayedConsensusProblem', 'DesignResult', 'design', 'recheck', 'lmi_matrices',
            'certify_gains', 'min_gamma', 'max_tau', 'remark5_fault', 'rate_rows',
            'is_normal', 'channel_split', 'METHODS', 'DESIGN_KEYS']
 
@@ -118,7 +118,7 @@ __all__ = ['Seed000Problem', 'DesignResult', 'design', 'recheck', 'lmi_matrices'
 METHODS = {'seed000_theorem1': 1, 'seed000_theorem2': 2, 'seed000_theorem3': 3}
 #: Keys accepted under a scenario's ``design:`` mapping. ``H`` and
 #: ``common_lyapunov`` are additions to the key list of issue 3 (see
-#: :meth:`Seed000Problem.from_scenario`).
+#: :meth:`DelayedConsensusProblem.from_scenario`).
 DESIGN_KEYS = ('method', 'gamma', 'c4', 'delta', 'delta1', 'delta2', 'delta3', 'tau_bar',
                'mu_bar', 'vertices', 'solver', 'out', 'E', 'G_a', 'H', 'common_lyapunov')
 #: Largest LMI dimension given to Clarabel first (see :func:`design`).
@@ -284,7 +284,7 @@ def _num(value: Any, key: str, file: str | None, lo: float | None = None,
 
 
 @dataclass
-class Seed000Problem:
+class DelayedConsensusProblem:
     """
     Data of a seed 000 design (Theorems 1-3).
 
@@ -319,7 +319,7 @@ class Seed000Problem:
     name : str
         Name for the record.
     solvers : tuple
-        Solver entries for :func:`ft_formation.core.lmi.certificate.solve`.
+        Solver entries for :func:`ft_formation.design.certificate.solve`.
     notes : list of str
         Free-form notes (e.g. ``method=...``).
 
@@ -417,17 +417,18 @@ class Seed000Problem:
         """Return True when ``Delta A = E F G_a`` is not identically zero."""
         return bool(np.any(self.E) and np.any(self.G_a))
 
-    def with_(self, **changes) -> 'Seed000Problem':
+    def with_(self, **changes) -> 'DelayedConsensusProblem':
         """Return a copy with some fields changed (e.g. ``gamma``, ``tau_bar``)."""
         data = {k: getattr(self, k) for k in self.__dataclass_fields__}
         data['fault'] = {k: (np.copy(v) if isinstance(v, np.ndarray) else v)
                          for k, v in self.fault.items()}
         data['notes'] = list(self.notes)
         data.update(changes)
-        return Seed000Problem(**data)
+        return DelayedConsensusProblem(**data)
 
     @classmethod
-    def from_scenario(cls, scenario, overrides: Mapping | None = None) -> 'Seed000Problem':
+    def from_scenario(cls, scenario, overrides: Mapping | None = None
+                      ) -> 'DelayedConsensusProblem':
         """
         Build the problem from a scenario and its ``design:`` mapping.
 
@@ -454,7 +455,7 @@ class Seed000Problem:
 
         Returns
         -------
-        Seed000Problem
+        DelayedConsensusProblem
             The problem.
 
         Raises
@@ -570,7 +571,7 @@ class Seed000Problem:
 # ------------------------------------------------------------------------ assembly
 
 
-def _theta_blocks(p: Seed000Problem, v: dict, ops, alpha: int, row: np.ndarray,
+def _theta_blocks(p: DelayedConsensusProblem, v: dict, ops, alpha: int, row: np.ndarray,
                   lap: np.ndarray, dmat: np.ndarray, f0: np.ndarray, theorem: int,
                   ws: np.ndarray, wm: np.ndarray, eliminate: bool = False
                   ) -> tuple[dict, list, list]:
@@ -683,7 +684,8 @@ def _add_outer(b: dict, d: float, M: np.ndarray, tb: float) -> None:
     b[(4, 4)] = b[(4, 4)] + tb * tb * MM
 
 
-def _components(p: Seed000Problem, lap: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+def _components(p: DelayedConsensusProblem, lap: np.ndarray
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
     """
     Return ``(lap_k, D_k)`` of the decoupled form: one per real eigenvalue, one per pair.
 
@@ -712,7 +714,7 @@ def is_normal(lap: np.ndarray, tol: float = 1e-9) -> bool:
     return bool(np.max(np.abs(lap @ lap.T - lap.T @ lap)) <= tol * max(1.0, np.max(np.abs(lap))))
 
 
-def channel_split(p: Seed000Problem) -> int:
+def channel_split(p: DelayedConsensusProblem) -> int:
     """
     Return the largest ``c`` with the data a Kronecker product ``I_c (x) (.)``.
 
@@ -747,7 +749,7 @@ def channel_split(p: Seed000Problem) -> int:
     return 1
 
 
-def _reduced(p: Seed000Problem, c: int) -> Seed000Problem:
+def _reduced(p: DelayedConsensusProblem, c: int) -> DelayedConsensusProblem:
     """Return the problem of one channel group (see :func:`channel_split`)."""
     def blk(m):
         return m[:m.shape[0] // c, :m.shape[1] // c]
@@ -769,7 +771,7 @@ def _lift(values: dict, c: int) -> dict:
     return out
 
 
-def lmi_matrices(p: Seed000Problem, theorem: int, v: dict, backend: str = 'numpy',
+def lmi_matrices(p: DelayedConsensusProblem, theorem: int, v: dict, backend: str = 'numpy',
                  decouple: bool = False, eliminate: bool = False
                  ) -> list[tuple[str, Any, str]]:
     """
@@ -777,7 +779,7 @@ def lmi_matrices(p: Seed000Problem, theorem: int, v: dict, backend: str = 'numpy
 
     Parameters
     ----------
-    p : Seed000Problem
+    p : DelayedConsensusProblem
         The problem.
     theorem : int
         1, 2 or 3.
@@ -893,7 +895,7 @@ class DesignResult:
         return min((c.margin for c in self.checks), default=-np.inf)
 
 
-def _make_vars(p: Seed000Problem, theorem: int, free_gamma: bool,
+def _make_vars(p: DelayedConsensusProblem, theorem: int, free_gamma: bool,
                fixed_gains: tuple | None = None) -> dict:
     n, q, s = p.n, p.q, p.n_modes
     if p.common_lyapunov:
@@ -921,7 +923,7 @@ def _make_vars(p: Seed000Problem, theorem: int, free_gamma: bool,
     return v
 
 
-def _constraints(p: Seed000Problem, lmis: list) -> list:
+def _constraints(p: DelayedConsensusProblem, lmis: list) -> list:
     cons = []
     for _, mat, sense in lmis:
         m = mat.shape[0]
@@ -969,7 +971,7 @@ def _sizes(lmis: list, problem: cp.Problem | None, decoupled: bool) -> dict:
             'max_dim': max(dims, default=0), 'n_scalar_vars': n_vars, 'decoupled': decoupled}
 
 
-def _p_tilde(p: Seed000Problem, values: dict) -> np.ndarray | None:
+def _p_tilde(p: DelayedConsensusProblem, values: dict) -> np.ndarray | None:
     """Return a ``P~`` satisfying Eq. (24) for the solution (reading R2)."""
     if p.gamma is None and values.get('g2') is None:
         return None
@@ -986,7 +988,7 @@ def _p_tilde(p: Seed000Problem, values: dict) -> np.ndarray | None:
     return 4.0 / g2 * worst + 1e-9 * np.eye(p.n)
 
 
-def design(problem: Seed000Problem, theorem: int, solvers: Sequence[str] | None = None,
+def design(problem: DelayedConsensusProblem, theorem: int, solvers: Sequence[str] | None = None,
            progress: Callable[[str], None] | None = None, decouple: bool = False,
            free_gamma: bool = False, fixed_gains: tuple | None = None,
            reduce_channels: bool = True) -> DesignResult:
@@ -995,7 +997,7 @@ def design(problem: Seed000Problem, theorem: int, solvers: Sequence[str] | None 
 
     Parameters
     ----------
-    problem : Seed000Problem
+    problem : DelayedConsensusProblem
         The data (``problem.gamma`` required unless ``free_gamma``).
     theorem : int
         1: Eqs. (26)-(27), known fault and known (or no) rates; 2: Eq. (32) at the
@@ -1072,7 +1074,7 @@ def design(problem: Seed000Problem, theorem: int, solvers: Sequence[str] | None 
     return DesignResult(ok, theorem, K1s, K2s, report, checks, sizes, values, reason)
 
 
-def recheck(problem: Seed000Problem, theorem: int, values: Mapping,
+def recheck(problem: DelayedConsensusProblem, theorem: int, values: Mapping,
             K1s: Sequence | None = None, K2s: Sequence | None = None,
             tol: float = 0.0) -> list[LmiCheck]:
     """
@@ -1080,7 +1082,7 @@ def recheck(problem: Seed000Problem, theorem: int, values: Mapping,
 
     Parameters
     ----------
-    problem : Seed000Problem
+    problem : DelayedConsensusProblem
         The problem.
     theorem : int
         1, 2 or 3.
@@ -1111,7 +1113,7 @@ def recheck(problem: Seed000Problem, theorem: int, values: Mapping,
     return certify(lmi_matrices(problem, theorem, vals, 'numpy'), tol)
 
 
-def certify_gains(problem: Seed000Problem, theorem: int, K1s: Sequence, K2s: Sequence,
+def certify_gains(problem: DelayedConsensusProblem, theorem: int, K1s: Sequence, K2s: Sequence,
                   solvers: Sequence[str] | None = None,
                   progress: Callable[[str], None] | None = None) -> DesignResult:
     """
@@ -1133,7 +1135,7 @@ def certify_gains(problem: Seed000Problem, theorem: int, K1s: Sequence, K2s: Seq
     return design(problem, theorem, solvers, progress, fixed_gains=(list(K1s), list(K2s)))
 
 
-def min_gamma(problem: Seed000Problem, theorem: int, progress: Callable | None = None,
+def min_gamma(problem: DelayedConsensusProblem, theorem: int, progress: Callable | None = None,
               solvers: Sequence[str] | None = None) -> tuple[float | None, DesignResult]:
     """
     Return the smallest ``gamma`` for which the theorem is feasible.
@@ -1180,7 +1182,7 @@ def min_gamma(problem: Seed000Problem, theorem: int, progress: Callable | None =
     return gamma, res
 
 
-def max_tau(problem: Seed000Problem, theorem: int, lo: float = 0.01, hi: float = 10.0,
+def max_tau(problem: DelayedConsensusProblem, theorem: int, lo: float = 0.01, hi: float = 10.0,
             tol: float = 1e-2, progress: Callable | None = None,
             solvers: Sequence[str] | None = None) -> tuple[float | None, DesignResult | None]:
     """
