@@ -21,9 +21,10 @@
 # default_uio.yaml: params/default.yaml with seed 004's decentralised unknown input
 # observer (core/uio.py; Liu, Jiang, Patton, Zhang, IEEE TCNS 2018, Eqs. (3)-(11)) in the
 # observer slot instead of the ESO, so that scripts/compare_observers.py can compare the two
-# on the same run. Only `name`, `description` and the `observer` section differ from
-# default.yaml (the controller is still seed 000's; seed 004's FTC, Eqs. (12)-(31), is not
-# used here).
+# on the same run. Only `name`, `description`, the `observer` section and the `design`
+# section (the offline design of the observer's gains, params/gains/default_uio_observer.yaml)
+# differ from default.yaml (the controller is still seed 000's; seed 004's FTC,
+# Eqs. (12)-(31), is not used here).
 
 name: default_uio
 description: >-
@@ -135,21 +136,30 @@ faults:
 
 observer:
   # Seed 004's UIO (core/uio.py) instead of the ESO: F = B (the paper's f is our
-  # input-units fault), H and J_1 from the observer block of seed 004's LMI (15) (Cy = I,
-  # so rank(C F) = q and the LMI is feasible; otherwise the design falls back to pole
-  # placement with a warning). decay 2.0 adds 2*decay*P to He(P M) (our addition: the
-  # printed LMI, decay 0, gives a slowest observer mode of about -0.56 1/s, too slow to
-  # follow the loss-of-effectiveness faults, which move with u); gamma = gamma_c of
-  # Eq. (15); eps1 = eps_1c is large because these agents have no interaction term
-  # (E = 0), see core/uio.py design_paper. The estimate is subtracted from the command.
+  # input-units fault), H and J_1 from the observer block of seed 004's LMI (15), solved
+  # offline by `ft-formation design params/default_uio.yaml` (design section below;
+  # ft_formation/design/uio_lmi.py) and read here from the gains file it wrote. The
+  # estimate is subtracted from the command.
   type: uio
   compensate: true
-  design: paper
-  decay: 2.0
-  gamma: 1.0
-  eps1: 100.0
+  file: gains/default_uio_observer.yaml   # H, J_1 of the design below
 
 controller:
   type: seed000                   # seed 000, Eq. (7) with psi from Eq. (14)
   fault_on_feedforward: true      # the fault also scales psi (a real actuator has no bypass)
   gains: {design: default}        # designed for effectiveness >= 0.4 (the worst fault)
+
+# Parameters of 'ft-formation design' (design/uio_lmi_scenario.py): the UIO's H and J_1 by
+# the observer block of seed 004's LMI (15) (Theorem 4.1), written to `out`. Cy = I, so
+# rank(C F) = q and the LMI is feasible (otherwise the design reports the structural cause
+# and writes nothing). decay 2.0 adds 2*decay*P to He(P M) (our addition: the printed LMI,
+# decay 0, gives a slowest observer mode of about -0.56 1/s, too slow to follow the
+# loss-of-effectiveness faults, which move with u); gamma = gamma_c of Eq. (15); eps1 =
+# eps_1c is large because these agents have no interaction term (E = 0), see
+# design/uio_lmi.py design_paper.
+design:
+  method: uio_lmi
+  out: gains/default_uio_observer.yaml
+  decay: 2.0
+  gamma: 1.0
+  eps1: 100.0

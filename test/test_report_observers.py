@@ -4,7 +4,6 @@ import dataclasses
 import importlib.util
 import math
 from pathlib import Path
-import warnings
 
 from ft_formation.core import metrics
 from ft_formation.core.engine import simulate
@@ -169,17 +168,17 @@ def test_design_facts_come_from_the_observers(report, scenarios):
     assert f'{fast} has the faster error dynamics' in text
 
 
-def test_placement_fallback_is_reported(scenarios):
-    """Position-only measurement: rank(C F) < q, the paper LMI falls back to placement."""
+def test_placement_design_is_reported(scenarios):
+    """Position-only measurement (rank(C F) < q, no paper LMI): placement is named as such."""
     sc = scenarios['uio']
     cy = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
-    blind = dataclasses.replace(sc, model=dataclasses.replace(sc.model, Cy=cy))
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', UserWarning)
-        facts = observers.observer_facts(blind)
-    assert facts['fallback'] is True
-    assert facts['design'].startswith('pole placement (fallback from the paper LMI')
-    assert facts['warnings'] and facts['slowest_rate'] < 0
+    blind = dataclasses.replace(
+        sc, model=dataclasses.replace(sc.model, Cy=cy),
+        observer=dataclasses.replace(sc.observer, params={'design': 'placement'},
+                                     gains_file=None))
+    facts = observers.observer_facts(blind)
+    assert facts['fallback'] is False and facts['design'] == 'pole placement'
+    assert not facts['warnings'] and facts['slowest_rate'] < 0
 
 
 def test_different_agent_sets_raise(traces, tmp_path):

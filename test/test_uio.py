@@ -1,4 +1,4 @@
-"""Tests of seed 004's decentralised unknown input observer (core/uio.py)."""
+"""Tests of seed 004's decentralised unknown input observer (core/uio.py), gains offline."""
 
 from pathlib import Path
 import subprocess
@@ -7,14 +7,15 @@ import warnings
 
 from ft_formation.core import metrics
 from ft_formation.core.engine import simulate
-from ft_formation.core.errors import GainError
+from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.observer import make_observer, Observer, observer_kinds
 from ft_formation.core.plant import LinearPlant
 from ft_formation.core.scenario import scenario_from_dict
 from ft_formation.core.uio import (
-    augment, check_error_dynamics, design_paper, design_placement, observer_matrices,
-    structural_obstructions, UioDesignError, UnknownInputObserver,
+    augment, check_error_dynamics, design_placement, observer_matrices, UioDesignError,
+    UnknownInputObserver,
 )
+from ft_formation.design.uio_lmi import design_paper, structural_obstructions
 import numpy as np
 import pytest
 import yaml
@@ -77,9 +78,10 @@ def test_augmentation_and_decoupling_identities():
                          [(A_DI, B_DI, np.eye(2), 2.0), (A_4, B_4, C_4, 0.5)],
                          ids=['double_integrator', 'four_state'])
 def test_paper_design_estimates_constant_and_slow_fault(A, B, C, decay):
-    """Paper LMI: ||f_hat - f|| < 1e-3 (bias), < 0.02 (slow sine), both after 10 s."""
-    obs = UnknownInputObserver(A, B, C, DT, design='paper', decay=decay, fallback=False)
-    assert obs.report.design == 'paper' and all(c.ok for c in obs.report.checks)
+    """Paper LMI (offline) gains: ||f_hat - f|| < 1e-3 (bias), < 0.02 (slow sine) after 10 s."""
+    h, j1, rep = design_paper(augment(A, B, C), decay=decay)
+    assert rep.design == 'paper' and all(c.ok for c in rep.checks)
+    obs = UnknownInputObserver(A, B, C, DT, design='given', H=h, J1=j1)
     assert np.max(obs.report.eig_M.real) < -decay and obs.report.spectral_radius < 1.0
     m = B.shape[1]
     bias = np.array([0.7, -0.4][:m])
@@ -145,9 +147,10 @@ def test_case1_reparametrised_fault_falls_back_and_tracks():
     u, s, _ = np.linalg.svd(B_Q)
     f_r = u[:, :3] * s[:3]
     assert len(structural_obstructions(augment(A_Q, B_Q, C_Q, f_r))) == 1   # C F only
-    with pytest.warns(UserWarning, match=r'rank\(C F\) = 0 < q = 3'):
-        obs = UnknownInputObserver(A_Q, B_Q, C_Q, DT, F=f_r, decay=2.0)
-    assert obs.report.design == 'placement' and obs.report.requested == 'paper'
+    with pytest.raises(UioDesignError, match=r'rank\(C F\) = 0 < q = 3'):
+        design_paper(augment(A_Q, B_Q, C_Q, f_r), decay=2.0)
+    obs = UnknownInputObserver(A_Q, B_Q, C_Q, DT, F=f_r, decay=2.0)
+    assert obs.report.design == 'placement'
     assert np.max(obs.report.eig_M.real) <= -2.0 + 1e-6
 
     # Only B f is identifiable: f_hat (input units, B^+ F_r f_r) tracks B^+ B f, i.e.
@@ -169,8 +172,9 @@ def test_position_only_double_integrator_falls_back():
     c = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
     a = np.kron(np.eye(2), A_DI)
     b = np.kron(np.eye(2), B_DI)
-    with pytest.warns(UserWarning, match=r'rank\(C F\) = 0 < q = 2'):
-        obs = UnknownInputObserver(a, b, c, DT)
+    with pytest.raises(UioDesignError, match=r'rank\(C F\) = 0 < q = 2'):
+        design_paper(augment(a, b, c))
+    obs = UnknownInputObserver(a, b, c, DT)
     assert obs.report.design == 'placement'
     _, err_f, err_x = _run(obs, a, b, c, lambda t: np.array([0.5, -0.3]), 6.0, [1, 0, -1, 0])
     assert err_f < 2e-3 and err_x < 1e-3
@@ -179,7 +183,7 @@ def test_position_only_double_integrator_falls_back():
 def test_registry_builds_working_uio():
     """make_observer('uio', ...) returns a checked, working Observer."""
     assert 'uio' in observer_kinds()
-    obs = make_observer('uio', A_4, B_4, C_4, DT, decay=1.0, gamma=1.0)
+    obs = make_observer('uio', A_4, B_4, C_4, DT, decay=1.0)
     assert isinstance(obs, Observer) and obs.name == 'uio'
     _, err_f, _ = _run(obs, A_4, B_4, C_4, lambda t: np.array([0.2, 0.5]), 5.0, np.zeros(4))
     assert err_f < 1e-3
@@ -187,9 +191,21 @@ def test_registry_builds_working_uio():
         make_observer('uio', A_4, B_4, C_4, DT, no_such_param=1.0)
 
 
+def test_paper_design_is_refused_at_run_time():
+    """design='paper' solves nothing at load: one line naming the offline command."""
+    with pytest.raises(ValueError, match="run 'ft-formation design SCENARIO'"):
+        make_observer('uio', A_4, B_4, C_4, DT, design='paper')
+    data = yaml.safe_load((ROOT / 'params' / 'default_uio.yaml').read_text())
+    data['observer'] = {'type': 'uio', 'design': 'paper', 'decay': 2.0, 'gamma': 1.0}
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict(data)
+    assert info.value.key == 'observer.design' and 'observer.file' in str(info.value)
+    assert '\n' not in str(info.value)
+
+
 def test_observer_module_does_not_import_cvxpy():
-    """The registration is lazy: importing core.observer does not load cvxpy."""
-    code = ('import sys; import ft_formation.core.observer as o; '
+    """Neither core.observer nor the UIO itself loads cvxpy (the LMI is offline)."""
+    code = ('import sys; import ft_formation.core.observer as o; import ft_formation.core.uio; '
             'assert "uio" in o.observer_kinds(); print("cvxpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          cwd=ROOT, check=True)
@@ -200,8 +216,8 @@ def test_uio_in_seed000_formation_loop():
     """default_uio.yaml, 15 s offline: formation converges, f_hat tracks the faults."""
     data = yaml.safe_load((ROOT / 'params' / 'default_uio.yaml').read_text())
     data['duration'] = 15.0
-    scenario = scenario_from_dict(data)
-    assert scenario.observer.kind == 'uio'
+    scenario = scenario_from_dict(data, str(ROOT / 'params' / 'default_uio.yaml'))
+    assert scenario.observer.kind == 'uio' and scenario.observer.gains_file is not None
     trace = simulate(scenario)
     norms = metrics.error_norms(trace)
     late = norms[:, trace.t >= 13.0]

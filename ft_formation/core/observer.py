@@ -513,7 +513,7 @@ register_observer('none', PassThroughObserver)
 
 
 def _make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float, **params: Any) -> Observer:
-    """Build seed 004's UIO (``core/uio.py``), imported lazily: it needs cvxpy."""
+    """Build seed 004's UIO (``core/uio.py``), imported lazily: core/uio.py imports this module."""
     from ft_formation.core.uio import make_uio
     accepted = _accepted_params(make_uio) or set()
     unknown = sorted(set(params) - accepted)

@@ -1259,6 +1259,10 @@ def _read_observer(data: Any, key: str, model: AgentModel, dt: float,
             raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {missing[0]} '
                               '(the UIO needs H and J1)')
         params.update(design='given', H=gains['H'].tolist(), J1=gains['J1'].tolist())
+    if kind == 'uio' and params.get('design') == 'paper':
+        # Checked before the observer's own keys: an old paper section names the fix.
+        from ft_formation.core.uio import PAPER_DESIGN_OFFLINE
+        raise ConfigError(_key(key, 'design'), PAPER_DESIGN_OFFLINE)
     try:
         make_observer(kind, model.A, model.B, model.Cy, dt, **params)
     except (GainError, ValueError, TypeError) as exc:

@@ -39,8 +39,8 @@ Conventions of this package and departures, each repeated next to the code:
   observer does not use it, exactly as Eq. (4). The design LMI carries it as the paper
   does, through the ``-eps_1c I`` block with ``P Gamma`` (``Omega_c25`` of Eq. (15));
   its Lipschitz bound ``eps_1c E^T E`` (Assumption 2.2) sits in the state block
-  ``Omega_c11`` of the joint LMI (15), which belongs to the FTC part (reported as
-  ``DesignReport.ftc_coupling``). Our simulated agents have no interaction term
+  ``Omega_c11`` of the joint LMI (15), which belongs to the FTC part (offline, in
+  ``ft_formation.design``). Our simulated agents have no interaction term
   (``xi = 0``), so the tests run with ``xi = 0``.
 * **Discretisation.** The observer is continuous-time as in the paper. For a control
   period ``dt`` its own linear ODE (4) is discretised exactly (one matrix exponential)
@@ -58,22 +58,24 @@ Conventions of this package and departures, each repeated next to the code:
   homogeneous discrete error dynamics are ``Phi_M`` for every hold;
   :func:`check_error_dynamics` verifies ``M`` Hurwitz and ``Phi_M`` Schur before use.
 
-Designs (``design=``):
+Designs (``design=``), all cheap enough for run time (numpy/scipy, no solver):
 
-* ``'paper'``: the observer block of seed 004's joint LMI (15) (Theorem 4.1), see
-  :func:`design_paper`; infeasibility is diagnosed with its structural cause
-  (:func:`structural_obstructions`).
-* ``'placement'``: the fallback, :func:`design_placement`: ``[H, J_1]`` places the
+* ``'placement'`` (default), :func:`design_placement`: ``[H, J_1]`` places the
   eigenvalues of ``M = Abar - [H, J_1] [Cbar Abar; Cbar]`` (an identity of Eq. (7)) on
   the dual pair with ``scipy.signal.place_poles``.
-* ``'given'``: explicit ``H`` and ``J1`` (checked like any other design).
+* ``'given'``: explicit ``H`` and ``J1`` (checked like any other design), e.g. from a
+  gains file written offline.
+
+The paper's own design, the observer block of seed 004's LMI (15) (Theorem 4.1), needs an
+SDP solver and runs offline: ``ft_formation.design.uio_lmi`` (``ft-formation design
+SCENARIO`` with ``design.method: uio_lmi`` writes ``H, J_1`` to a gains file that
+``observer.file`` reads). ``design='paper'`` here is refused with that hint.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
-import warnings
 
 from ft_formation.core.errors import GainError
 from ft_formation.core.observer import positive_number
@@ -85,16 +87,19 @@ import scipy.signal
 
 __all__ = [
     'AugmentedSystem', 'UioMatrices', 'DesignReport', 'UioDesignError', 'augment',
-    'observer_matrices', 'structural_obstructions', 'design_paper', 'design_placement',
-    'check_error_dynamics', 'UnknownInputObserver', 'make_uio',
+    'observer_matrices', 'unobservable_mode_obstructions', 'design_placement',
+    'check_error_dynamics', 'UnknownInputObserver', 'make_uio', 'PAPER_DESIGN_OFFLINE',
 ]
 
 #: Eigenvalues with real part >= -_HURWITZ_TOL count as not strictly stable.
 _HURWITZ_TOL = 1e-9
 #: Relative singular-value threshold of the rank / PBH tests.
 _RANK_TOL = 1e-9
-#: Strictness margin of the LMIs (the solver sees ``LMI <= -margin I``, ``P >= margin I``).
-_LMI_MARGIN = 1e-6
+#: Why ``design='paper'`` is refused at run time (one line; the loader prefixes the key).
+PAPER_DESIGN_OFFLINE = (
+    "design 'paper' (seed 004's LMI (15)) is solved offline, not at load: run "
+    "'ft-formation design SCENARIO' with design.method: uio_lmi and reference the gains "
+    'file with observer.file')
 
 
 @dataclass(frozen=True)
@@ -166,13 +171,14 @@ class DesignReport:
     Attributes
     ----------
     design : str
-        ``'paper'``, ``'placement'`` or ``'given'``: the design actually used.
+        ``'paper'`` (offline, ``ft_formation.design.uio_lmi``), ``'placement'`` or
+        ``'given'``: the design actually used.
     requested : str
         The design asked for.
     cause : str or None
-        Why the requested design was not used (fallback) or failed.
+        Why the requested design failed.
     obstructions : list of dict
-        Structural obstructions found (:func:`structural_obstructions`).
+        Structural obstructions found.
     solve : object or None
         ``SolveReport`` of the LMI (``ft_formation.design.certificate``), paper design.
     checks : list
@@ -183,9 +189,8 @@ class DesignReport:
         Spectral radius of ``expm(M dt)`` (discrete error dynamics).
     parameters : dict
         Design parameters used (gamma, eps1, decay, poles, ...).
-    ftc_coupling : dict
-        What the FTC part of seed 004 (Eq. (15), ``Omega_c11``) must absorb:
-        ``eps1`` and ``EtE = E^T E``.
+    discretisation_defect : float
+        Sampled-data residual of the discretised Eq. (4) (0 in continuous time).
 
     """
 
@@ -198,7 +203,6 @@ class DesignReport:
     eig_M: np.ndarray = field(default_factory=lambda: np.zeros(0))
     spectral_radius: float = float('nan')
     parameters: dict = field(default_factory=dict)
-    ftc_coupling: dict = field(default_factory=dict)
     discretisation_defect: float = float('nan')
 
 
@@ -301,33 +305,17 @@ def observer_matrices(aug: AugmentedSystem, H: ArrayLike, J1: ArrayLike) -> UioM
 
 
 # ------------------------------------------------------------- structural analysis
-def _null_space(mat: np.ndarray, cols: int) -> np.ndarray:
-    """Return an orthonormal basis ``(cols, k)`` of the null space of ``mat``."""
-    if mat.size == 0:
-        return np.eye(cols)
-    _, s, vt = np.linalg.svd(mat)
-    tol = _RANK_TOL * max(1.0, s[0] if s.size else 0.0)
-    rank = int(np.sum(s > tol))
-    return vt[rank:].T.conj()
-
-
-def structural_obstructions(aug: AugmentedSystem, decay: float = 0.0) -> list[dict]:
+def unobservable_mode_obstructions(aug: AugmentedSystem, decay: float = 0.0) -> list[dict]:
     """
-    Find what makes the paper's LMI infeasible or no Hurwitz ``M`` exist, with evidence.
+    Find the modes no ``H, J_1`` can move: no Hurwitz ``M`` exists, with evidence.
 
-    Two obstructions are tested (notes_004 Sec. 2.4):
-
-    * ``'CF_rank'``: rank(C F) < q. The ``(2, 2)`` block of ``He(P M)`` with the
-      block-diagonal ``P = diag(P_1, P_2)`` of Theorem 4.1 is ``Omega_c3 = He(-X_5 C F)``
-      (seed 004, Eq. (15)); for ``v`` in null(C F) the LMI's quadratic form along
-      ``[0_n; v; 0; ...]`` is ``v^T Omega_c3 v + 2 decay v^T P_2 v >= 0`` for every
-      ``X_5``, so the strict LMI (15) cannot hold. Evidence: ``||C F v||``.
-    * ``'unobservable_mode'``: an eigenvalue ``lambda`` of ``Abar`` with
-      ``Re lambda >= -decay`` whose eigenvector ``w`` has ``Co w = 0``
-      (``Co = [Cbar Abar; Cbar]``, PBH test). Then ``M w = Abar w - [H, J_1] Co w =
-      lambda w`` for **every** ``H, J_1`` (seed 004, Eq. (7)): no design gives ``M``
-      Hurwitz (with that decay). Evidence: ``||Abar w - lambda w||``, ``||Co w||`` and
-      ``||M w - lambda w||`` for a random ``(H, J_1)``.
+    ``'unobservable_mode'`` (notes_004 Sec. 2.4): an eigenvalue ``lambda`` of ``Abar``
+    with ``Re lambda >= -decay`` whose eigenvector ``w`` has ``Co w = 0``
+    (``Co = [Cbar Abar; Cbar]``, PBH test). Then ``M w = Abar w - [H, J_1] Co w =
+    lambda w`` for **every** ``H, J_1`` (seed 004, Eq. (7)): no design gives ``M``
+    Hurwitz (with that decay). Evidence: ``||Abar w - lambda w||``, ``||Co w||`` and
+    ``||M w - lambda w||`` for a random ``(H, J_1)``. Pole placement (run time) and the
+    LMI diagnosis of ``ft_formation.design.uio_lmi`` (offline) both use it.
 
     Parameters
     ----------
@@ -343,18 +331,6 @@ def structural_obstructions(aug: AugmentedSystem, decay: float = 0.0) -> list[di
 
     """
     out = []
-    cf = aug.C @ aug.F
-    rank_cf = int(np.linalg.matrix_rank(cf, tol=_RANK_TOL * max(1.0, np.abs(cf).max(initial=0))))
-    if rank_cf < aug.q:
-        v = _null_space(cf, aug.q)[:, 0].real
-        out.append({
-            'kind': 'CF_rank', 'rank_CF': rank_cf, 'q': aug.q, 'v': v,
-            'CFv_norm': float(np.linalg.norm(cf @ v)),
-            'message': (f'rank(C F) = {rank_cf} < q = {aug.q}: the fault does not reach the '
-                        f'output directly; for v in null(C F) (||C F v|| = '
-                        f'{np.linalg.norm(cf @ v):.1e}) the diagonal block Omega_c3 = '
-                        f'He(-X5 C F) of LMI (15) vanishes along [0; v] for every X5'),
-        })
     na = aug.n + aug.q
     co = aug.Co
     rng = np.random.default_rng(0)
@@ -448,192 +424,6 @@ def check_error_dynamics(M: ArrayLike, dt: float, min_decay: float = 0.0) -> dic
             'spectral_radius': rho}
 
 
-# ------------------------------------------------------------------ paper design
-def _paper_parameters(aug: AugmentedSystem, gamma: float, eps1: float, Ce: ArrayLike | None,
-                      decay: float) -> tuple[float, float, np.ndarray, float]:
-    gamma = positive_number(gamma, 'gamma')
-    eps1 = positive_number(eps1, 'eps1')
-    decay = _nonnegative(decay, 'decay')
-    na = aug.n + aug.q
-    ce = np.ones((1, na)) if Ce is None else as_matrix(np.atleast_2d(Ce), 'Ce', cols=na)
-    return gamma, eps1, ce, decay
-
-
-def paper_lmi_value(aug: AugmentedSystem, P1: np.ndarray, P2: np.ndarray, mats: UioMatrices,
-                    gamma: float, eps1: float, Ce: np.ndarray, decay: float = 0.0
-                    ) -> np.ndarray:
-    """
-    Evaluate the observer block of seed 004's LMI (15) at given ``P`` and gains.
-
-    The block is rows/columns 2, 3, 5, 6 of Eq. (15) (one agent; the ``I_N (x)`` blocks
-    are block diagonal)::
-
-        [ He(P M) + 2 decay P   P Dbar      P Gamma     Ce^T ]
-        [ *                     -gamma I    0           0    ]
-        [ *                     *           -eps1 I     0    ]
-        [ *                     *           *           -I   ]
-
-    with ``P = diag(P_1, P_2)``; ``He(P M)`` expands to ``Omega_c1, Omega_c2, Omega_c3``,
-    ``P Dbar = Omega_c23``, ``P Gamma = Omega_c25``, ``Ce^T = Omega_c26``. The term
-    ``2 decay P`` is our addition (``decay = 0`` is the printed LMI).
-
-    Parameters
-    ----------
-    aug : AugmentedSystem
-        The augmented system.
-    P1, P2 : numpy.ndarray
-        ``(n, n)`` and ``(q, q)`` Lyapunov blocks.
-    mats : UioMatrices
-        The observer matrices.
-    gamma, eps1 : float
-        ``gamma_c`` and ``eps_1c``.
-    Ce : numpy.ndarray
-        ``(r, n+q)`` performance weight ``[C_ecx, C_ecf]``.
-    decay : float
-        Decay-rate shift.
-
-    Returns
-    -------
-    numpy.ndarray
-        The symmetric LMI matrix, which must be negative definite.
-
-    """
-    na = aug.n + aug.q
-    q, r = aug.q, Ce.shape[0]
-    p = scipy.linalg.block_diag(P1, P2)
-    pm = p @ mats.M
-    top = np.hstack([pm + pm.T + 2.0 * decay * p, p @ aug.Dbar, p @ mats.Gamma, Ce.T])
-    row2 = np.hstack([(p @ aug.Dbar).T, -gamma * np.eye(q), np.zeros((q, na + r))])
-    row3 = np.hstack([(p @ mats.Gamma).T, np.zeros((na, q)), -eps1 * np.eye(na),
-                      np.zeros((na, r))])
-    row4 = np.hstack([Ce, np.zeros((r, q + na)), -np.eye(r)])
-    lmi = np.vstack([top, row2, row3, row4])
-    return 0.5 * (lmi + lmi.T)
-
-
-def design_paper(aug: AugmentedSystem, gamma: float = 1.0, eps1: float = 100.0,
-                 Ce: ArrayLike | None = None, decay: float = 0.0,
-                 solvers: tuple = ('CLARABEL', 'SCS')) -> tuple[np.ndarray, np.ndarray,
-                                                                DesignReport]:
-    """
-    Design ``H, J_1`` with the observer block of seed 004's LMI (15) (Theorem 4.1).
-
-    Decision variables (seed 004, Theorem 4.1): ``P_c1 = P_1 > 0`` (n x n),
-    ``P_c2 = P_2 > 0`` (q x q), ``X_3, X_4`` (n x p), ``X_5, X_6`` (q x p), with
-
-    ``Omega_c1 = He(P_1 A - X_3 C A - X_4 C)``,
-    ``Omega_c2 = P_1 F - X_3 C F - A^T C^T X_5^T - C^T X_6^T``,
-    ``Omega_c3 = He(-X_5 C F)``, ``Omega_c23 = [0; P_2]``,
-    ``Omega_c25 = [[P_1 - X_3 C, 0], [-X_5 C, P_2]]``, ``Omega_c26 = [C_ecx, C_ecf]^T``;
-
-    the LMI is rows/columns 2, 3, 5, 6 of (15) (see :func:`paper_lmi_value`), a
-    principal sub-matrix of (15) and hence necessary for it; on its own it is the H-inf
-    condition of the error system (10): ``V = e^T P e`` gives
-    ``V' + z_e^T z_e < gamma d^T d + eps1 xibar^T xibar`` (seed 004, Eqs. (16), (19)).
-    The controller rows of (15) (``Q_c0, X_1, X_2``) are the FTC part (not here). Gains
-    as the paper recovers them: ``H_1 = P_1^-1 X_3``, ``J_11 = P_1^-1 X_4``,
-    ``H_2 = P_2^-1 X_5``, ``J_12 = P_2^-1 X_6``, ``H = [H_1; H_2]``,
-    ``J_1 = [J_11; J_12]``.
-
-    Before solving, :func:`structural_obstructions` looks for the causes of
-    infeasibility; the solver still runs, and the recovered gains are certified
-    (``ft_formation.design.certificate.certify``) on the LMI *re-evaluated* from
-    ``P_1, P_2, H, J_1`` in numpy.
-
-    Parameters
-    ----------
-    aug : AugmentedSystem
-        The augmented system.
-    gamma : float
-        ``gamma_c``: attenuation of ``d = f'`` (as printed, ``-gamma I`` in (15), i.e.
-        ``||z_e|| < sqrt(gamma) ||d||``; notes Sec. 3.1 on gamma vs gamma^2). Default 1.
-    eps1 : float
-        ``eps_1c``, the multiplier of the interaction channel. Default 100: our agents have
-        no interaction (``E = 0``), so ``(eps_1c + eps_2c) E^T E`` in ``Omega_c11`` vanishes
-        for any ``eps_1c`` and a large value removes the weight on the absent channel
-        (the paper's 1 makes the LMI infeasible for a double integrator with ``F = B``:
-        an interaction along ``B`` is indistinguishable from a fault).
-    Ce : array_like, optional
-        ``(r, n+q)`` performance weight ``[C_ecx, C_ecf]``; default a row of ones.
-    decay : float
-        Extra ``2 decay P`` on ``He(P M)`` (departure, not in the paper): guarantees
-        ``Re eig(M) < -decay``. ``0`` is the printed LMI.
-    solvers : tuple of str
-        cvxpy solvers, tried in order.
-
-    Returns
-    -------
-    H, J1 : numpy.ndarray
-        The design unknowns.
-    report : DesignReport
-        Solver report, certificates, eigenvalues.
-
-    Raises
-    ------
-    UioDesignError
-        Infeasible (message: the structural cause if one was found, else the solver
-        status) or the recovered gains fail their certificate.
-
-    """
-    import cvxpy as cp
-    from ft_formation.design.certificate import certify, solve
-
-    gamma, eps1, ce, decay = _paper_parameters(aug, gamma, eps1, Ce, decay)
-    n, q, p = aug.n, aug.q, aug.p
-    na, r = n + q, ce.shape[0]
-    a, f, c = aug.A, aug.F, aug.C
-    obstructions = structural_obstructions(aug, decay)
-    p1 = cp.Variable((n, n), symmetric=True, name='P_c1')
-    p2 = cp.Variable((q, q), symmetric=True, name='P_c2')
-    x3, x4 = cp.Variable((n, p), name='X_3'), cp.Variable((n, p), name='X_4')
-    x5, x6 = cp.Variable((q, p), name='X_5'), cp.Variable((q, p), name='X_6')
-    z = np.zeros
-    om1 = p1 @ a - x3 @ c @ a - x4 @ c                      # seed 004, Eq. (15), Omega_c1
-    om2 = p1 @ f - x3 @ c @ f - a.T @ c.T @ x5.T - c.T @ x6.T   # Omega_c2
-    om3 = -x5 @ c @ f                                        # Omega_c3 = He(-X5 C F)
-    om22 = cp.bmat([[om1 + om1.T + 2 * decay * p1, om2],
-                    [om2.T, om3 + om3.T + 2 * decay * p2]])
-    om23 = cp.vstack([z((n, q)), p2])                        # Omega_c23 = P Dbar
-    om25 = cp.bmat([[p1 - x3 @ c, z((n, q))], [-x5 @ c, p2]])  # Omega_c25 = P Gamma
-    lmi = cp.bmat([
-        [om22, om23, om25, ce.T],
-        [om23.T, -gamma * np.eye(q), z((q, na)), z((q, r))],
-        [om25.T, z((na, q)), -eps1 * np.eye(na), z((na, r))],
-        [ce, z((r, q)), z((r, na)), -np.eye(r)],
-    ])
-    size = lmi.shape[0]
-    lmi_sym = 0.5 * (lmi + lmi.T)
-    problem = cp.Problem(cp.Minimize(0), [
-        lmi_sym << -_LMI_MARGIN * np.eye(size),
-        p1 >> _LMI_MARGIN * np.eye(n), p2 >> _LMI_MARGIN * np.eye(q)])
-    report = solve(problem, solvers=solvers)
-    params = {'gamma': gamma, 'eps1': eps1, 'Ce': ce, 'decay': decay}
-    if not report.feasible or p1.value is None:
-        if obstructions:
-            cause = '; '.join(o['message'] for o in obstructions)
-        else:
-            cause = f'solver status {report.status!r} ({report.solver}), no structural cause found'
-        raise UioDesignError(f'uio paper design (seed 004, Eq. (15)) infeasible: {cause}',
-                             obstructions, report)
-    v1, v2 = np.asarray(p1.value), np.asarray(p2.value)
-    h = np.vstack([np.linalg.solve(v1, x3.value), np.linalg.solve(v2, x5.value)])
-    j1 = np.vstack([np.linalg.solve(v1, x4.value), np.linalg.solve(v2, x6.value)])
-    mats = observer_matrices(aug, h, j1)
-    checks = certify([
-        ('observer block of LMI (15)', paper_lmi_value(aug, v1, v2, mats, gamma, eps1, ce,
-                                                       decay), '<'),
-        ('P_c1', v1, '>'), ('P_c2', v2, '>')])
-    bad = [chk for chk in checks if not chk.ok]
-    if bad:
-        raise UioDesignError(
-            f'uio paper design: solver reported {report.status!r} but the recovered gains '
-            f'fail the certificate of {bad[0].name} (margin {bad[0].margin:.3g})',
-            obstructions, report)
-    rep = DesignReport('paper', 'paper', obstructions=obstructions, solve=report,
-                       checks=checks, parameters=params)
-    return h, j1, rep
-
-
 # ------------------------------------------------------------- placement design
 def default_poles(size: int, decay: float = 3.0) -> np.ndarray:
     """Return ``size`` distinct real poles from ``-decay`` to ``-2 decay``."""
@@ -706,7 +496,7 @@ def design_placement(aug: AugmentedSystem, poles: ArrayLike | None = None,
     if rank == 0:
         raise UioDesignError('uio placement: [Cbar Abar; Cbar] = 0, nothing is measured')
     u_r, s_r, v_r = u[:, :rank], s[:rank], vt[:rank].T
-    obs = [o for o in structural_obstructions(aug, 0.0) if o['kind'] == 'unobservable_mode']
+    obs = unobservable_mode_obstructions(aug, 0.0)
     # Any unobservable mode (also a stable one) defeats place_poles: decide the branch.
     all_unobs = _unobservable_modes(aug.Abar, co)
     params: dict[str, Any] = {'decay': decay}
@@ -767,30 +557,22 @@ class UnknownInputObserver:
         ``(n, q)`` fault matrix of seed 004 with rank(B, F) = rank(B); default ``B`` (then
         the paper's ``f`` equals our input-units fault).
     design : str
-        ``'paper'`` (default: LMI (15), falling back to ``'placement'`` with a warning
-        naming the cause), ``'placement'`` or ``'given'`` (needs ``H`` and ``J1``).
+        ``'placement'`` (default) or ``'given'`` (needs ``H`` and ``J1``); ``'paper'`` is
+        refused (:data:`PAPER_DESIGN_OFFLINE`: it is an offline design).
     poles : array_like, optional
         Placement poles (``n+q``).
     decay : float, optional
-        Paper design: the LMI decay shift (default 0, the printed LMI). Placement:
-        default poles from ``-decay`` to ``-2 decay`` (default 3).
-    gamma, eps1, Ce : optional
-        Paper-design weights, see :func:`design_paper`.
+        Placement: default poles from ``-decay`` to ``-2 decay`` (default 3).
     H, J1 : array_like, optional
         Gains for ``design='given'``.
-    fallback : bool
-        Allow the paper design to fall back to placement (default True).
     hold : str
         ``'foh'`` (default, linear ``y`` over a step), ``'mean'`` or ``'start'`` (plain
         zero-order hold of ``y``); see the module notes.
-    E : array_like, optional
-        Interaction bound of Assumption 2.2 (``sqrt(alpha_i) E_i``); only reported for the
-        FTC part (``report.ftc_coupling``), the observer LMI does not contain it.
 
     Raises
     ------
     ValueError
-        Bad arguments.
+        Bad arguments, or ``design='paper'``.
     GainError
         No usable design (:class:`UioDesignError` names the cause), or the error dynamics
         fail :func:`check_error_dynamics`.
@@ -800,19 +582,20 @@ class UnknownInputObserver:
     name = 'uio'
 
     def __init__(self, A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float,
-                 F: ArrayLike | None = None, design: str = 'paper',
+                 F: ArrayLike | None = None, design: str = 'placement',
                  poles: ArrayLike | None = None, decay: float | None = None,
-                 gamma: float = 1.0, eps1: float = 100.0, Ce: ArrayLike | None = None,
                  H: ArrayLike | None = None, J1: ArrayLike | None = None,
-                 fallback: bool = True, hold: str = 'foh', E: ArrayLike | None = None):
+                 hold: str = 'foh'):
         """Validate, design, check and discretise; parameters are on the class."""
         self.aug = augment(A, B, Cy, F)
         self.dt = positive_number(dt, 'dt')
         if hold not in ('foh', 'mean', 'start'):
             raise ValueError(f"hold must be 'foh', 'mean' or 'start', got {hold!r}")
         self.hold = hold
-        if design not in ('paper', 'placement', 'given'):
-            raise ValueError(f"design must be 'paper', 'placement' or 'given', got {design!r}")
+        if design == 'paper':
+            raise ValueError(PAPER_DESIGN_OFFLINE)
+        if design not in ('placement', 'given'):
+            raise ValueError(f"design must be 'placement' or 'given', got {design!r}")
         aug = self.aug
         self.n, self.q, self.p = aug.n, aug.m, aug.p     # q: input-units fault size
         if design == 'given':
@@ -820,24 +603,11 @@ class UnknownInputObserver:
                 raise ValueError("design 'given' needs H and J1")
             h, j1 = as_matrix(H, 'H'), as_matrix(J1, 'J1')
             rep = DesignReport('given', 'given')
-        elif design == 'paper':
-            try:
-                h, j1, rep = design_paper(aug, gamma, eps1, Ce, 0.0 if decay is None else decay)
-            except UioDesignError as exc:
-                if not fallback:
-                    raise
-                warnings.warn(f'{exc.cause}; falling back to pole placement', stacklevel=2)
-                h, j1, rep = design_placement(aug, poles, 3.0 if decay is None or decay <= 0
-                                              else decay)
-                rep.requested, rep.cause = 'paper', exc.cause
-                rep.obstructions, rep.solve = exc.obstructions, exc.solve
         else:
             h, j1, rep = design_placement(aug, poles, 3.0 if decay is None else decay)
         self.matrices = observer_matrices(aug, h, j1)
         chk = check_error_dynamics(self.matrices.M, self.dt)
         rep.eig_M, rep.spectral_radius = chk['eig_M'], chk['spectral_radius']
-        etE = None if E is None else as_matrix(E, 'E').T @ as_matrix(E, 'E')
-        rep.ftc_coupling = {'eps1': float(eps1), 'EtE': etE}
         self.report = rep
         mats = self.matrices
         self.Phi, self.Gamma_G, self.Gamma_J, self.Gamma_V = _discretise(
@@ -974,18 +744,16 @@ def _discretise(M: np.ndarray, G: np.ndarray, J: np.ndarray, dt: float
 
 
 def make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float,
-             F: ArrayLike | None = None, design: str = 'paper',
+             F: ArrayLike | None = None, design: str = 'placement',
              poles: ArrayLike | None = None, decay: float | None = None,
-             gamma: float = 1.0, eps1: float = 100.0, Ce: ArrayLike | None = None,
              H: ArrayLike | None = None, J1: ArrayLike | None = None,
-             fallback: bool = True, hold: str = 'foh',
-             E: ArrayLike | None = None) -> UnknownInputObserver:
+             hold: str = 'foh') -> UnknownInputObserver:
     """
     Build a :class:`UnknownInputObserver`; the factory registered as ``'uio'``.
 
     Parameters
     ----------
-    A, B, Cy, dt, F, design, poles, decay, gamma, eps1, Ce, H, J1, fallback, hold, E
+    A, B, Cy, dt, F, design, poles, decay, H, J1, hold
         See :class:`UnknownInputObserver`.
 
     Returns
@@ -995,15 +763,4 @@ def make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float,
 
     """
     return UnknownInputObserver(A, B, Cy, dt, F=F, design=design, poles=poles, decay=decay,
-                                gamma=gamma, eps1=eps1, Ce=Ce, H=H, J1=J1,
-                                fallback=fallback, hold=hold, E=E)
-
-
-def _nonnegative(value: Any, name: str) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number, got {value!r}') from None
-    if not np.isfinite(val) or val < 0.0:
-        raise ValueError(f'{name} must be finite and >= 0, got {val}')
-    return val
+                                H=H, J1=J1, hold=hold)

@@ -13,23 +13,22 @@ The agent data come from the scenario (``agents.model``: ``A``, ``B``, ``Cy`` as
 paper's ``C``; ``observer.F``, default ``B``; the graph of mode 1, which must be the only
 mode; the interaction bound ``E^T E``), the design weights from ``design:``. The design
 never needs the gains it is about to produce: the scenario is loaded with the gains
-replaced by zeros (:func:`load_for_design`), so a scenario can reference the gains file
-its own design writes.
+replaced by zeros (:func:`ft_formation.design.from_scenario.load_for_design`), so a
+scenario can reference the gains file its own design writes.
 """
 
 from __future__ import annotations
 
-import copy
-from pathlib import Path
 from typing import Any, Callable
-import warnings
 
 from ft_formation.core.errors import ConfigError
 from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as sv
+from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
+                                               plain, positive)
 import numpy as np
 
-__all__ = ['METHODS', 'load_for_design', 'problem_from_scenario', 'run']
+__all__ = ['METHODS', 'problem_from_scenario', 'run']
 
 #: ``design.method`` -> formulation of
 #: :class:`~ft_formation.design.output_coupled_ftc_lmi.OutputCoupledProblem` (``None``: the
@@ -41,95 +40,6 @@ _KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cec
          'solve_if_proven')
 
 
-def load_for_design(path: str):
-    """
-    Load a seed 004 scenario with placeholder gains, and its ``design:`` mapping.
-
-    Parameters
-    ----------
-    path : str
-        Scenario file.
-
-    Returns
-    -------
-    scenario : Scenario
-        The loaded scenario (its controller gains are zeros, its UIO placed).
-    spec : dict
-        The ``design:`` mapping.
-
-    Raises
-    ------
-    ConfigError
-        Bad scenario or design section (one line).
-
-    """
-    from ft_formation.core.scenario import scenario_from_dict
-    import yaml
-
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except yaml.YAMLError as exc:
-        raise ConfigError('<yaml>', ' '.join(str(exc).split()), path) from None
-    if not isinstance(data, dict):
-        raise ConfigError('<yaml>', 'expected a mapping at the top level', path)
-    data = copy.deepcopy(data)
-    spec = data.get('design') or {}
-    if not isinstance(spec, dict):
-        raise ConfigError('design', 'expected a mapping', path)
-    agents = data.get('agents') or {}
-    model = agents.get('model') if isinstance(agents, dict) else None
-    ctrl = data.get('controller')
-    if isinstance(model, dict) and isinstance(ctrl, dict) and 'B' in model and 'Cy' in model:
-        try:
-            m = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[1]
-            n = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[0]
-            p = np.atleast_2d(np.asarray(model['Cy'], dtype=float)).shape[0]
-        except (TypeError, ValueError):
-            m = n = p = None      # the loader reports the bad matrix with its key
-        if m is not None:
-            zeros = {'Kx': np.zeros((m, n)).tolist()}
-            kind = ctrl.get('type')
-            if kind == 'seed004_constant':
-                zeros['Kg'] = np.zeros((m, p)).tolist()
-            elif kind == 'seed004_adaptive':
-                zeros['Ld'] = np.zeros((m, p)).tolist()
-                zeros['Xi'] = np.zeros((p, p)).tolist()
-            ctrl['gains'] = zeros
-    obs = data.get('observer')
-    if isinstance(obs, dict) and obs.get('type') == 'uio':
-        for key in ('file', 'H', 'J1'):
-            obs.pop(key, None)
-        obs['design'] = 'placement'
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', UserWarning)     # zero gains are not Hurwitz
-        scenario = scenario_from_dict(data, path)
-    return scenario, spec
-
-
-def _matrix(spec: dict, key: str, default, cols: int) -> np.ndarray:
-    value = spec.get(key, default)
-    try:
-        mat = np.atleast_2d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError):
-        raise ConfigError(f'design.{key}', 'expected a matrix of numbers') from None
-    if mat.ndim != 2 or mat.shape[1] != cols or not np.all(np.isfinite(mat)):
-        raise ConfigError(f'design.{key}', f'expected finite rows of {cols} numbers, got '
-                                           f'shape {mat.shape}')
-    return mat
-
-
-def _positive(spec: dict, key: str, default: float) -> float:
-    value = spec.get(key, default)
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f'design.{key}', f'expected a number, got {value!r}') from None
-    if not np.isfinite(val) or val <= 0:
-        raise ConfigError(f'design.{key}', f'must be a finite number > 0, got {val}')
-    return val
-
-
 def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
     """
     Build the output-coupled FTC problem (``OutputCoupledProblem``) of a scenario.
@@ -137,7 +47,7 @@ def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
     Parameters
     ----------
     scenario : Scenario
-        From :func:`load_for_design`.
+        From :func:`~ft_formation.design.from_scenario.load_for_design`.
     spec : dict
         Its ``design:`` mapping.
 
@@ -182,12 +92,12 @@ def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
         return s4.OutputCoupledProblem(
             A=model.A, B=model.B, C=model.Cy, F=F,
             laplacian=scenario.graphs[0].laplacian(), E=E,
-            gamma=_positive(spec, 'gamma', 0.1), eps1=_positive(spec, 'eps1', 1.0),
-            eps2=_positive(spec, 'eps2', 1.0), g=float(ctrl.g) if ctrl.g else 1.0,
-            alpha=_positive(spec, 'alpha', 1.0),
-            Cxc0=_matrix(spec, 'Cxc0', np.ones((1, n)), n),
-            Cecx=_matrix(spec, 'Cecx', np.ones((1, n)), n),
-            Cecf=_matrix(spec, 'Cecf', np.ones((1, q)), q),
+            gamma=positive(spec, 'gamma', 0.1), eps1=positive(spec, 'eps1', 1.0),
+            eps2=positive(spec, 'eps2', 1.0), g=float(ctrl.g) if ctrl.g else 1.0,
+            alpha=positive(spec, 'alpha', 1.0),
+            Cxc0=design_matrix(spec, 'Cxc0', np.ones((1, n)), n),
+            Cecx=design_matrix(spec, 'Cecx', np.ones((1, n)), n),
+            Cecf=design_matrix(spec, 'Cecf', np.ones((1, q)), q),
             formulation=formulation, name=scenario.name)
     except ValueError as exc:
         raise ConfigError('design', ' '.join(str(exc).split())) from None
@@ -258,10 +168,10 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
                 or not all(isinstance(b, (int, float)) for b in box) or box[0] > box[1]):
             raise ConfigError('design.d_box', f'expected [lo, hi] with lo <= hi, got {box!r}')
         res = sv.design_verified(
-            pb, law=law, decay=_positive(spec, 'decay', 0.5),
-            observer_decay=_positive(spec, 'observer_decay', 0.5),
-            observer_gain_bound=_positive(spec, 'observer_gain_bound', 1000.0),
-            coupling_gain_bound=_positive(spec, 'coupling_gain_bound', 2.0),
+            pb, law=law, decay=positive(spec, 'decay', 0.5),
+            observer_decay=positive(spec, 'observer_decay', 0.5),
+            observer_gain_bound=positive(spec, 'observer_gain_bound', 1000.0),
+            coupling_gain_bound=positive(spec, 'coupling_gain_bound', 2.0),
             d_box=tuple(float(b) for b in box), progress=lambda line: say(f'  {line}'))
         if not res.feasible:
             say(f'infeasible: {res.reason}')
@@ -288,22 +198,8 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
                             for st in res.steps]}
     for key, mat in gains.items():
         say(f'  {key} = {_fmt(mat)}')
-    target = out or spec.get('out')
-    if target and not out:
-        target = Path(path).parent / target
-    target = Path(target or f'runs/{scenario.name}-gains.yaml')
+    target = gains_target(path, scenario.name, spec, out)
     write_seed004_gains(target, {k: np.asarray(v) for k, v in gains.items()},
-                        {'scenario': scenario.name, **_plain(record)})
+                        {'scenario': scenario.name, **plain(record)})
     say(f'wrote {target}')
     return 0
-
-
-def _plain(value):
-    """Return ``value`` with numpy scalars turned into Python numbers (YAML-safe)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value

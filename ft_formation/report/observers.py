@@ -104,8 +104,11 @@ def observer_facts(scenario) -> dict:
     if obs.kind == 'uio' and report is not None and hasattr(report, 'eig_M'):
         eig = np.asarray(report.eig_M, dtype=complex)
         facts['fallback'] = bool(report.requested == 'paper' and report.design != 'paper')
-        if report.design == 'paper':
-            facts['design'] = "seed 004's LMI (15), observer block (Theorem 4.1)"
+        meta = (obs.gains_file or {}).get('meta') or {}
+        if report.design == 'paper' or meta.get('method') == 'uio_lmi':
+            # The paper's LMI is solved offline (design/uio_lmi.py); its gains come in a file.
+            facts['design'] = "seed 004's LMI (15), observer block (Theorem 4.1)" + (
+                f', offline, from {Path(obs.gains_file["file"]).name}' if meta else '')
         elif report.design == 'placement':
             facts['design'] = 'pole placement' + (
                 f' (fallback from the paper LMI: {report.cause})' if facts['fallback'] else '')

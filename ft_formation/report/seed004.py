@@ -481,10 +481,11 @@ def observer_gains(scenario) -> tuple:
 
 def design_problem(verified):
     """Return the :class:`OutputCoupledProblem` of a case from its verified scenario file."""
+    from ft_formation.design import from_scenario as fs
     from ft_formation.design import output_coupled_ftc_scenario as ss
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', UserWarning)
-        scenario, spec = ss.load_for_design(verified.file)
+        scenario, spec = fs.load_for_design(verified.file)
     return ss.problem_from_scenario(scenario, spec)
 
 
