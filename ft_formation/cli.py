@@ -169,39 +169,6 @@ def cmd_fault(args) -> int:
         rclpy.shutdown()
 
 
-def _load_with_design(path: str):
-    """
-    Load a scenario and its ``design:`` mapping.
-
-    Until the scenario loader knows the top-level ``design:`` key it rejects it; then
-    the mapping is taken out of the YAML here, the rest is loaded as usual and the
-    mapping is attached as ``scenario.design`` (a transitional shim; with a loader that
-    knows the key this is just ``load_scenario``).
-    """
-    import dataclasses
-    from ft_formation.core.scenario import load_scenario, scenario_from_dict
-    import yaml
-    try:
-        scenario = load_scenario(path)
-        if hasattr(scenario, 'design'):
-            return scenario
-        spec = {}
-    except ConfigError as err:
-        if err.key != 'design':
-            raise
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-        spec = data.pop('design')
-        scenario = scenario_from_dict(data, path)
-    if spec is not None and not isinstance(spec, dict):
-        raise ConfigError('design', 'expected a mapping', path)
-    if dataclasses.is_dataclass(scenario) and 'design' in {
-            f.name for f in dataclasses.fields(scenario)}:
-        return dataclasses.replace(scenario, design=spec or {})
-    object.__setattr__(scenario, 'design', spec or {})
-    return scenario
-
-
 def _design_method(path: str):
     """Return ``design.method`` of a scenario file (None if absent or unreadable)."""
     import yaml
@@ -209,91 +176,34 @@ def _design_method(path: str):
         with open(path, encoding='utf-8') as stream:
             data = yaml.safe_load(stream)
     except (OSError, yaml.YAMLError):
-        return None          # the loader reports it with the right key
+        return None          # the design's loader reports it with the right key
     design = data.get('design') if isinstance(data, dict) else None
     return design.get('method') if isinstance(design, dict) else None
 
 
+#: Options of ``ft-formation design`` that only some design methods read.
+_DESIGN_OPTIONS = {'theorem': '--theorem', 'min_gamma': '--min-gamma',
+                   'max_tau': '--max-tau', 'gamma': '--gamma', 'tau_bar': '--tau-bar'}
+
+
 def cmd_design(args) -> int:
-    """Design gains by a paper's LMIs (seed 000 Theorems 1-3, seed 004), re-check, write."""
-    from ft_formation.core.gains_file import write_gains
-    from ft_formation.design import delayed_consensus_hinf as seed000
-    import numpy as np
-    method = _design_method(args.scenario)
-    if isinstance(method, str) and method.startswith('seed004'):
-        from ft_formation.design import output_coupled_ftc_scenario as seed004_scenario
-        if args.theorem or args.min_gamma or args.max_tau or args.gamma or args.tau_bar:
-            raise ConfigError('design', '--theorem, --min-gamma, --max-tau, --gamma and '
-                              '--tau-bar are seed 000 options', args.scenario)
-        try:
-            return seed004_scenario.run(args.scenario, args.out,
-                                        lambda line: print(line, flush=True))
-        except ConfigError as err:
-            raise (err if err.file else err.with_file(args.scenario)) from None
-    scenario = _load_with_design(args.scenario)
-    spec = dict(getattr(scenario, 'design', None) or {})
-    overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
-    if args.theorem:
-        overrides['method'] = f'seed000_theorem{args.theorem}'
-    problem = seed000.DelayedConsensusProblem.from_scenario(scenario, overrides)
-    method = overrides.get('method') or spec.get('method', 'seed000_theorem1')
-    theorem = seed000.METHODS[method]
-    if problem.gamma is None and not args.min_gamma:
-        raise ConfigError('design.gamma', 'missing required key (or use --min-gamma)',
+    """Run the offline design that the scenario's ``design.method`` names (the registry)."""
+    from ft_formation.design import registry
+    if args.list:
+        for method in registry.methods():
+            print(f'{method.name:<20} {method.summary} [{method.paper}]')
+        return 0
+    if not args.scenario:
+        raise ConfigError('design', 'give a SCENARIO (or --list)')
+    method = registry.lookup(_design_method(args.scenario), args.scenario)
+    stray = [name for name in _DESIGN_OPTIONS
+             if getattr(args, name) and name not in method.options]
+    if stray:
+        owners = sorted({m.family for m in registry.methods() if set(stray) & set(m.options)})
+        raise ConfigError('design', f'{", ".join(_DESIGN_OPTIONS[s] for s in stray)}: '
+                                    f'{" / ".join(owners)} options, not for {method.name}',
                           args.scenario)
-
-    def progress(msg):
-        print(f'  {msg}', flush=True)
-
-    print(f'design {scenario.name!r}: seed 000 Theorem {theorem}, N = {problem.n_agents}, '
-          f'n = {problem.n}, q = {problem.q}, s = {problem.n_modes}, '
-          f'tau_bar = {problem.tau_bar:g}, mu_bar = {problem.mu_bar:g}', flush=True)
-    if args.max_tau:
-        tau, res = seed000.max_tau(problem, theorem, lo=0.01,
-                                   hi=max(4.0 * problem.tau_bar, 1.0), tol=1e-2,
-                                   progress=progress)
-        if tau is None:
-            print(f'infeasible: no tau_bar >= 0.01 passes Theorem {theorem}')
-            return 1
-        print(f'max tau_bar = {tau:.4g} s')
-        problem = problem.with_(tau_bar=tau)
-    elif args.min_gamma:
-        gamma, res = seed000.min_gamma(problem, theorem, progress=progress)
-        if gamma is None:
-            print(f'infeasible: Theorem {theorem} has no solution for any gamma '
-                  f'({res.reason})')
-            return 1
-        problem = problem.with_(gamma=gamma)
-    else:
-        res = seed000.design(problem, theorem, progress=progress)
-    if not res.feasible:
-        print(f'infeasible: {res.reason}')
-        return 1
-    sizes = res.sizes
-    print(f'solver: {res.report.solver} {res.report.status} in {res.report.time_s:.2f} s')
-    print(f'LMIs: {sizes["n_lmis"]} ({sizes["n_psi"]} of size {sizes["max_dim"]}), '
-          f'{sizes["n_scalar_vars"]} scalar variables'
-          + (f', solved as {sizes["reduced_channels"]} identical channel groups'
-             if sizes.get('reduced_channels', 1) > 1 else ''))
-    print('re-check (smallest eigenvalue margin, numpy, not the solver):')
-    for check in res.checks:
-        print(f'  {check.name:<28} size {check.size:4d}  margin {check.margin: .4e}  '
-              f'{"ok" if check.ok else "FAIL"}')
-    for m, (k1, k2) in enumerate(zip(res.K1s, res.K2s)):
-        print(f'mode {m + 1}: K1 = {np.array2string(k1, precision=4, suppress_small=True)}')
-        print(f'        K2 = {np.array2string(k2, precision=4, suppress_small=True)}')
-    out = args.out or spec.get('out')
-    if out and not args.out:
-        out = Path(args.scenario).parent / out
-    out = Path(out or f'runs/{scenario.name}-gains.yaml')
-    record = {'theorem': theorem, 'gamma': float(problem.gamma), 'c4': problem.c4,
-              'tau_bar': problem.tau_bar, 'mu_bar': problem.mu_bar,
-              'solver': res.report.solver, 'status': res.report.status,
-              'time_s': round(res.report.time_s, 3),
-              'margins': {c.name: float(c.margin) for c in res.checks}}
-    write_gains(out, res.K1s, res.K2s, scenario.name, f'seed000_theorem{theorem}', record)
-    print(f'wrote {out}')
-    return 0
+    return method.run(args.scenario, args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -335,9 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('command', nargs='+')
     p.add_argument('--wait', type=float, default=5.0, help='seconds to wait for the injector')
     p.set_defaults(func=cmd_fault)
-    p = sub.add_parser('design', help='design gains by the LMIs of seed 000 (Theorems 1-3) '
-                                      'or seed 004 (design.method: seed004_*)')
-    p.add_argument('scenario')
+    p = sub.add_parser('design', help="offline design named by the scenario's design.method "
+                                      '(--list: the registered designs)')
+    p.add_argument('scenario', nargs='?')
+    p.add_argument('--list', action='store_true', help='print the registered designs')
     p.add_argument('--out', help='gains file (default: design.out, else runs/<name>-gains.yaml)')
     p.add_argument('--theorem', type=int, choices=(1, 2, 3))
     p.add_argument('--min-gamma', action='store_true', help='minimise gamma (one SDP)')

@@ -123,3 +123,41 @@ def test_design_seed004_rejects_seed000_options(tmp_path, capsys):
     path = _seed004(tmp_path, 'seed004_case1_verified')
     assert main(['design', str(path), '--theorem', '1']) == 2
     assert 'seed 000 options' in capsys.readouterr().err
+
+
+def test_design_list_prints_every_registered_design(capsys):
+    """--list: one line per registered design, its name first."""
+    from ft_formation.design import registry
+    assert main(['design', '--list']) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    names = [m.name for m in registry.methods()]
+    assert [line.split()[0] for line in lines] == names
+    assert {'seed000_theorem1', 'seed004_verified', 'uio_lmi'} <= set(names)
+
+
+def test_design_uio_lmi_writes_the_default_uio_gains(tmp_path, capsys):
+    """default_uio.yaml: the observer's H, J1 by LMI (15), equal to the committed file."""
+    import numpy as np
+    from ft_formation.core.gains_file import read_seed004_gains
+    params = EX1.parent
+    out = tmp_path / 'uio.yaml'
+    assert main(['design', str(params / 'default_uio.yaml'), '--out', str(out)]) == 0
+    assert 'wrote' in capsys.readouterr().out
+    gains, meta = read_seed004_gains(out)
+    committed, _ = read_seed004_gains(params / 'gains' / 'default_uio_observer.yaml')
+    assert meta['method'] == 'uio_lmi' and set(gains) == {'H', 'J1'}
+    for key in ('H', 'J1'):
+        assert np.allclose(gains[key], committed[key], rtol=1e-9, atol=1e-12)
+
+
+def test_design_uio_lmi_infeasible_exit_1(tmp_path, capsys):
+    """Position-only measurement: rank(C F) < q, one infeasible line and no file."""
+    data = yaml.safe_load((EX1.parent / 'default_uio.yaml').read_text())
+    data['agents']['model']['Cy'] = [[1, 0, 0, 0], [0, 0, 1, 0]]
+    del data['observer']['file']
+    data['observer']['design'] = 'placement'
+    path, out = tmp_path / 'blind.yaml', tmp_path / 'g.yaml'
+    path.write_text(yaml.safe_dump(data))
+    assert main(['design', str(path), '--out', str(out)]) == 1
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith('infeasible')]
+    assert len(lines) == 1 and 'rank(C F) = 0 < q = 2' in lines[0] and not out.exists()

@@ -26,6 +26,7 @@ from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as sv
 from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
                                                plain, positive)
+from ft_formation.design.registry import out_and_lines, register
 import numpy as np
 
 __all__ = ['METHODS', 'problem_from_scenario', 'run']
@@ -203,3 +204,17 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
                         {'scenario': scenario.name, **plain(record)})
     say(f'wrote {target}')
     return 0
+
+
+_run_from_cli = out_and_lines(run)
+_PAPER = 'Liu, Jiang, Patton, Zhang, IEEE TCNS 2018 (seed 004)'
+register('seed004_theorem41', 'output-coupled constant-gain FTC and UIO by the printed LMI '
+         '(15) with the equality relaxation (20)', f'{_PAPER}, Theorem 4.1', _run_from_cli,
+         'seed 004')
+register('seed004_theorem42', 'node-based adaptive FTC by the printed LMI (25)',
+         f'{_PAPER}, Theorem 4.2', _run_from_cli, 'seed 004')
+register('seed004_corollary41', 'node-based adaptive FTC by the printed LMI (31)',
+         f'{_PAPER}, Corollary 4.1', _run_from_cli, 'seed 004')
+register('seed004_verified', 'full-P UIO, dual state feedback, neighbour gain and a '
+         'closed-loop certificate (our verified route)',
+         f'{_PAPER}, Sec. IV, re-derived', _run_from_cli, 'seed 004')

@@ -29,6 +29,7 @@ from ft_formation.core.gains_file import write_seed004_gains
 from ft_formation.core.uio import augment, UioDesignError
 from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
                                                plain, positive)
+from ft_formation.design.registry import out_and_lines, register
 from ft_formation.design.uio_lmi import design_paper
 import numpy as np
 
@@ -108,3 +109,9 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
     write_seed004_gains(target, {'H': H, 'J1': J1}, plain(record))
     say(f'wrote {target}')
     return 0
+
+
+_run_from_cli = out_and_lines(run)
+register(METHOD, 'UIO gains H, J1 by the observer block of LMI (15), for observer.file',
+         'Liu, Jiang, Patton, Zhang, IEEE TCNS 2018 (seed 004), Theorem 4.1', _run_from_cli,
+         'seed 004')
