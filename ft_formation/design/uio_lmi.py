@@ -68,14 +68,15 @@ def structural_obstructions(aug: AugmentedSystem, decay: float = 0.0) -> list[di
     Parameters
     ----------
     aug : AugmentedSystem
-        The augmented system.
+        Seed 004's fault-augmented agent, Eq. (3).
     decay : float
-        Required decay rate (modes with ``Re lambda < -decay`` are harmless).
+        The LMI's decay shift; only modes with ``Re lambda >= -decay`` obstruct it.
 
     Returns
     -------
     list of dict
-        Each with ``kind``, ``message`` (one line) and numerical evidence.
+        ``'CF_rank'`` first, then ``'unobservable_mode'`` entries: ``kind``, a one-line
+        ``message`` and the numbers behind it.
 
     """
     out = []

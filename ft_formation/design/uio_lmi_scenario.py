@@ -54,12 +54,11 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
     Parameters
     ----------
     path : str
-        Scenario file.
+        Scenario file with ``observer.type: uio`` and ``design.method: uio_lmi``.
     out : str, optional
-        Gains file (default ``design.out`` relative to the scenario, else
-        ``runs/<name>-gains.yaml``).
+        Where to write ``H, J1`` (:func:`~ft_formation.design.from_scenario.gains_target`).
     say : callable
-        Line printer.
+        Prints one line of progress.
 
     Returns
     -------
