@@ -403,7 +403,7 @@ def test_unknown_observer_kind(tmp_path):
     """Check an unknown observer kind is refused."""
     data = _data()
     data['observer'] = {'type': 'kalman'}
-    _fails(_write(tmp_path, data), 'observer', "unknown observer kind 'kalman'")
+    _fails(_write(tmp_path, data), 'observer.type', "unknown observer 'kalman'; expected one of")
 
 
 def test_other_link_models(tmp_path):
@@ -826,7 +826,7 @@ def test_seed004_gains_files(tmp_path, quiet):
     data['observer'] = {'type': 'uio', 'file': 'g/c2.yaml'}
     _fails(_write(tmp_path, data), 'observer.file', 'has no H')
     data['observer'] = {'type': 'eso', 'file': 'g/uio.yaml'}
-    _fails(_write(tmp_path, data), 'observer.file', "only for observer type 'uio'")
+    _fails(_write(tmp_path, data), 'observer.file', 'takes no gains file')
     data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml', 'design': 'paper'}
     _fails(_write(tmp_path, data), 'observer.design', "must be 'given'")
     data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml', 'H': [[1.0]]}

@@ -271,3 +271,15 @@ def resolve_path(rel: Any, key: str, base_dir: Path) -> Path:
         raise ConfigError(key, 'expected a file path, got an empty string')
     path = Path(rel).expanduser()
     return path if path.is_absolute() else base_dir / path
+
+
+def param_value(value: Any, key: str) -> Any:
+    """Return numbers (and numeric strings) as checked floats, anything else unchanged."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, str)):
+        return value
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return value
+    return real(value, key)

@@ -16,17 +16,19 @@ Calling convention (every observer): :meth:`Observer.update` is called **after**
 plant step, with the command ``u_cmd`` that was sent to the actuators during the step
 that just ended and the new measurement ``y``.
 
-New observers (e.g. the UIO of seed 004 or the NN-ESO of seed 003) plug in with
+New observers (e.g. the UIO of ``core/uio.py``, which registers itself) plug in with
 :func:`register_observer`; :func:`make_observer` builds any registered kind.
 """
 
 from __future__ import annotations
 
 import inspect
-from typing import Any, Callable, Protocol, runtime_checkable
+from pathlib import Path
+from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
 from filterpy.kalman import KalmanFilter
-from ft_formation.core.errors import GainError
+from ft_formation.core import fields
+from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.plant import as_matrix, zoh_discretise
 from ft_formation.core.registry import lookup, Method, names, register
 import numpy as np
@@ -401,8 +403,36 @@ class PassThroughObserver:
 ObserverFactory = Callable[..., Observer]
 
 
+def read_params(section: Mapping, key: str, base_dir: Path) -> tuple[dict, None, str]:
+    """
+    Read an observer section the default way: every key but ``type`` is a parameter.
+
+    Numbers become checked floats (``fields.param_value``); the factory's signature is
+    the schema (unknown names are refused when the loader builds the observer).
+
+    Returns
+    -------
+    tuple
+        ``(params, gains_file, error_key)``: the keyword parameters, None (no gains file)
+        and the key a failed build is reported at (the section's).
+
+    """
+    params = {}
+    for name, value in section.items():
+        if name == 'type':
+            continue
+        if not isinstance(name, str):
+            raise ConfigError(fields.join_key(key, str(name)), 'keys must be strings')
+        if name == 'file':
+            raise ConfigError(fields.join_key(key, 'file'), 'this observer takes no gains '
+                              f"file (observer type {section['type']!r})")
+        params[name] = fields.param_value(value, fields.join_key(key, name))
+    return params, None, key
+
+
 def register_observer(kind: str, factory: ObserverFactory, replace: bool = False,
-                      summary: str = '', traits: dict | None = None) -> None:
+                      summary: str = '', traits: dict | None = None,
+                      read: Callable | None = None) -> None:
     """
     Register ``factory`` in the observer slot (``core/registry.py``) under ``kind``.
 
@@ -419,8 +449,13 @@ def register_observer(kind: str, factory: ObserverFactory, replace: bool = False
     summary : str
         One line on the method (``ft-formation methods``).
     traits : dict, optional
-        What controllers may ask of it (``fault_coordinates``: it estimates the fault
-        in the coordinates of its fault matrix ``F``, as ``f_hat_paper``).
+        What the loader and controllers may ask of it: ``estimates_fault`` (default
+        True: ``observer.compensate`` defaults to it), ``fault_coordinates`` (it also
+        estimates the fault in the coordinates of its fault matrix ``F``, as
+        ``f_hat_paper``).
+    read : callable, optional
+        ``read(section, key, base_dir) -> (params, gains_file, error_key)``, the
+        section's schema; default :func:`read_params`.
 
     Raises
     ------
@@ -434,8 +469,8 @@ def register_observer(kind: str, factory: ObserverFactory, replace: bool = False
     if not callable(factory):
         raise ValueError(f'observer factory for {kind!r} is not callable')
     register(Method(kind='observer', name=kind, summary=summary or kind,
-                    read=lambda section, key, ctx: section, build=factory,
-                    traits=dict(traits or {})), replace=replace)
+                    read=read or read_params, build=factory, traits=dict(traits or {})),
+             replace=replace)
 
 
 def observer_kinds() -> list[str]:
@@ -515,20 +550,5 @@ def positive_number(value: Any, name: str) -> float:
 
 register_observer('eso', ExtendedStateObserver,
                   summary='extended-state Kalman filter on [x; f], verified steady-state gain')
-register_observer('none', PassThroughObserver, summary='full-state measurement, no estimate of f')
-
-
-def _make_uio(A: ArrayLike, B: ArrayLike, Cy: ArrayLike, dt: float, **params: Any) -> Observer:
-    """Build seed 004's UIO (``core/uio.py``), imported lazily: it needs cvxpy."""
-    from ft_formation.core.uio import make_uio
-    accepted = _accepted_params(make_uio) or set()
-    unknown = sorted(set(params) - accepted)
-    if unknown:
-        raise ValueError(f"unknown parameter {unknown[0]!r} for observer 'uio'; "
-                         f'accepted: {", ".join(sorted(accepted))}')
-    return make_uio(A, B, Cy, dt, **params)
-
-
-register_observer('uio', _make_uio, traits={'fault_coordinates': True},
-                  summary='unknown input observer for state and fault (Liu et al., IEEE TCNS '
-                          '2018)')
+register_observer('none', PassThroughObserver, summary='full-state measurement, no estimate of f',
+                  traits={'estimates_fault': False})

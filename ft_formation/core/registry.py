@@ -57,6 +57,7 @@ ENTRY_POINT_GROUP = 'ft_formation.methods'
 #: Built-in method modules, imported on the first lookup.
 BUILTIN = (
     'ft_formation.core.observer',
+    'ft_formation.core.uio',
     'ft_formation.core.vehicles.linear',
     'ft_formation.core.allocators.direct',
     'ft_formation.core.controllers.delayed_consensus_tracker',

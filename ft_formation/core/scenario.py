@@ -38,9 +38,8 @@ from ft_formation.core.fields import (
     check_finite_on as _check_finite_on, expr_error as _expr_error, frozen as _frozen,
     integer as _int, join_key as _key, mapping as _mapping, matrix as _matrix,
     per_agent_vectors as _per_agent_vectors, read_yaml as _read_yaml, real as _float,
-    resolve_path as _resolve, sequence as _list, string as _str, time_grid as _grid,
+    sequence as _list, string as _str, time_grid as _grid,
     time_vector as _time_vector, type_name as _type_name)
-from ft_formation.core.gains_file import read_seed004_gains
 from ft_formation.core.graph import Graph
 from ft_formation.core.interaction import bound_report, SinCoupling
 from ft_formation.core.observer import make_observer
@@ -626,84 +625,26 @@ def _effectiveness_vertices(built: list, n_agents: int, q: int, grid: np.ndarray
     return [1.0, rho_min, worst]
 
 
-def _param_value(value: Any, key: str) -> Any:
-    """Return numbers (and numeric strings) as checked floats, anything else unchanged."""
-    if isinstance(value, bool) or not isinstance(value, (numbers.Real, str)):
-        return value
-    if isinstance(value, str):
-        try:
-            float(value)
-        except ValueError:
-            return value
-    return _float(value, key)
-
-
-def _read_gains_of_observer(value: Any, key: str, base_dir: Path) -> tuple[dict, dict]:
-    """Read an observer's gains file named at ``key``; return (gains, {'file', 'meta'})."""
-    path = _resolve(value, key, base_dir)
-    try:
-        gains, meta = read_seed004_gains(path)
-    except OSError as exc:
-        raise ConfigError(key, f'cannot read gains file {path}: '
-                          f'{exc.strerror or exc}') from None
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(key, f'gains file {path}: {exc}') from None
-    return gains, {'file': str(path), 'meta': meta}
-
-
-def _read_observer(data: Any, key: str, model: AgentModel, dt: float,
+def _read_observer(data: Any, key: str, model: Any, dt: float,
                    base_dir: Path = Path('.')) -> ObserverConfig:
+    """Read ``observer`` through the method its ``type`` names; check it by building it."""
     if data is None:
-        data = {'type': 'none'}
+        data = {'type': DEFAULTS['observer']}
     if not isinstance(data, Mapping):
         raise ConfigError(key, f'expected a mapping, got {_type_name(data)}')
     if 'type' not in data:
         raise ConfigError(_key(key, 'type'), 'missing required key')
-    kind = _str(data['type'], _key(key, 'type'))
-    compensate = _bool(data.get('compensate', kind != 'none'), _key(key, 'compensate'))
-    params = {}
-    for name, value in data.items():
-        if name in ('type', 'compensate', 'file'):
-            continue
-        if not isinstance(name, str):
-            raise ConfigError(_key(key, str(name)), 'keys must be strings')
-        params[name] = _param_value(value, _key(key, name))
-    gains_file = None
-    error_key = key
-    if 'file' in data:
-        # Seed 004 gains file (core/gains_file.py): the UIO's H and J1, design 'given'.
-        fkey = error_key = _key(key, 'file')
-        if kind != 'uio':
-            raise ConfigError(fkey, f"only for observer type 'uio', not {kind!r}")
-        for name in ('H', 'J1'):
-            if name in params:
-                raise ConfigError(_key(key, name), 'give H and J1 in observer.file or here, '
-                                  'not both')
-        if params.get('design', 'given') != 'given':
-            raise ConfigError(_key(key, 'design'), "must be 'given' (or absent) with "
-                              'observer.file')
-        gains, gains_file = _read_gains_of_observer(data['file'], fkey, base_dir)
-        missing = [name for name in ('H', 'J1') if name not in gains]
-        if missing:
-            raise ConfigError(fkey, f'gains file {gains_file["file"]} has no {missing[0]} '
-                              '(the UIO needs H and J1)')
-        params.update(design='given', H=gains['H'].tolist(), J1=gains['J1'].tolist())
+    method = lookup('observer', data['type'], _key(key, 'type'))
+    kind = method.name
+    compensate = _bool(data.get('compensate', method.traits.get('estimates_fault', True)),
+                       _key(key, 'compensate'))
+    section = {name: value for name, value in data.items() if name != 'compensate'}
+    params, gains_file, error_key = method.read(section, key, base_dir)
     try:
         make_observer(kind, model.A, model.B, model.Cy, dt, **params)
     except (GainError, ValueError, TypeError) as exc:
         raise ConfigError(error_key, ' '.join(str(exc).split())) from None
     return ObserverConfig(kind, params, compensate, gains_file)
-
-
-def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]:
-    items = _list(value, key)
-    if items and all(isinstance(r, (list, tuple)) and r and
-                     all(isinstance(c, (list, tuple)) for c in r) for r in items):
-        _list(value, key, s, f'gain matrices (one per mode, s={s})')
-        return [_matrix(items[m], _key(key, m), rows=q, cols=n, symbol='(q x n)')
-                for m in range(s)]
-    mat = _matrix(value, key, rows=q, cols=n, symbol='(q x n)')
-    return [mat.copy() for _ in range(s)]
 
 
 def _read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int

@@ -371,6 +371,8 @@ def _finite(value, name: str) -> float:
 # --------------------------------------------------------------------- the method slot
 #: Gains and extra keys of each law's ``controller`` section.
 _GAINS = {'constant': ('Kx', 'Kg'), 'adaptive': ('Kx', 'Ld', 'Xi'), 'decentralised': ('Kx',)}
+#: Shape of each gain in the model's dimensions (the design trait ``design_gains``).
+_SHAPES = {'Kx': ('q', 'n'), 'Kg': ('q', 'p'), 'Ld': ('q', 'p'), 'Xi': ('p', 'p')}
 _KEYS = {'constant': ('type', 'g', 'gains'), 'adaptive': ('type', 'tau', 'd0', 'gains'),
          'decentralised': ('type', 'gains')}
 
@@ -571,7 +573,9 @@ class OutputCoupledFtc(Controller):
 _SUMMARY = 'UIO-based distributed FTC with relative outputs (Liu et al., IEEE TCNS 2018)'
 METHODS = tuple(register(Method(
     kind='controller', name=name, summary=f'{what}: {_SUMMARY}', read=_reader(law, name),
-    build=OutputCoupledFtc, aliases=(alias,), traits={'payload': 'y = C x (p entries)'}))
+    build=OutputCoupledFtc, aliases=(alias,),
+    traits={'payload': 'y = C x (p entries)',
+            'design_gains': {gain: _SHAPES[gain] for gain in _GAINS[law]}}))
     for law, name, alias, what in (
         ('constant', 'output_coupled_constant', 'seed004_constant',
          'constant coupling gain, Eq. (12)'),

@@ -6,33 +6,35 @@ A scenario whose ``design.method`` starts with ``seed004_`` is designed here:
 * ``seed004_theorem41``: the printed Theorem 4.1, LMI (15) with Eq. (20);
 * ``seed004_theorem42``: the printed Theorem 4.2, LMI (25);
 * ``seed004_corollary41``: the printed Corollary 4.1, LMI (31);
-* ``seed004_verified``: :mod:`ft_formation.core.lmi.seed004_verified` (the law follows
-  ``controller.type``: ``seed004_adaptive`` is the node-based law, else the constant one).
+* ``seed004_verified``: :mod:`ft_formation.design.output_coupled_ftc_verified` (the law follows
+  ``controller.type``: ``output_coupled_adaptive`` is the node-based law, else the constant
+  one).
 
 The agent data come from the scenario (``agents.model``: ``A``, ``B``, ``Cy`` as the
 paper's ``C``; ``observer.F``, default ``B``; the graph of mode 1, which must be the only
 mode; the interaction bound ``E^T E``), the design weights from ``design:``. The design
 never needs the gains it is about to produce: the scenario is loaded with the gains
-replaced by zeros (:func:`load_for_design`), so a scenario can reference the gains file
-its own design writes.
+replaced by zeros (:func:`ft_formation.design.from_scenario.load_for_design`), so a
+scenario can reference the gains file its own design writes.
 """
 
 from __future__ import annotations
 
-import copy
-from pathlib import Path
 from typing import Any, Callable
-import warnings
 
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.lmi import seed004 as s4
-from ft_formation.core.lmi import seed004_verified as sv
+from ft_formation.design import output_coupled_ftc_lmi as s4
+from ft_formation.design import output_coupled_ftc_verified as sv
+from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
+                                               plain, positive)
+from ft_formation.design.registry import out_and_lines, register
 import numpy as np
 
-__all__ = ['METHODS', 'load_for_design', 'problem_from_scenario', 'run']
+__all__ = ['METHODS', 'problem_from_scenario', 'run']
 
-#: ``design.method`` -> formulation of :class:`~ft_formation.core.lmi.seed004.Seed004Problem`
-#: (``None``: the verified design).
+#: ``design.method`` -> formulation of
+#: :class:`~ft_formation.design.output_coupled_ftc_lmi.OutputCoupledProblem` (``None``: the
+#: verified design).
 METHODS = {'seed004_theorem41': 'thm41', 'seed004_theorem42': 'thm42',
            'seed004_corollary41': 'cor41', 'seed004_verified': None}
 _KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cecf',
@@ -40,109 +42,20 @@ _KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cec
          'solve_if_proven')
 
 
-def load_for_design(path: str):
+def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
     """
-    Load a seed 004 scenario with placeholder gains, and its ``design:`` mapping.
-
-    Parameters
-    ----------
-    path : str
-        Scenario file.
-
-    Returns
-    -------
-    scenario : Scenario
-        The loaded scenario (its controller gains are zeros, its UIO placed).
-    spec : dict
-        The ``design:`` mapping.
-
-    Raises
-    ------
-    ConfigError
-        Bad scenario or design section (one line).
-
-    """
-    from ft_formation.core.scenario import scenario_from_dict
-    import yaml
-
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except yaml.YAMLError as exc:
-        raise ConfigError('<yaml>', ' '.join(str(exc).split()), path) from None
-    if not isinstance(data, dict):
-        raise ConfigError('<yaml>', 'expected a mapping at the top level', path)
-    data = copy.deepcopy(data)
-    spec = data.get('design') or {}
-    if not isinstance(spec, dict):
-        raise ConfigError('design', 'expected a mapping', path)
-    agents = data.get('agents') or {}
-    model = agents.get('model') if isinstance(agents, dict) else None
-    ctrl = data.get('controller')
-    if isinstance(model, dict) and isinstance(ctrl, dict) and 'B' in model and 'Cy' in model:
-        try:
-            m = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[1]
-            n = np.atleast_2d(np.asarray(model['B'], dtype=float)).shape[0]
-            p = np.atleast_2d(np.asarray(model['Cy'], dtype=float)).shape[0]
-        except (TypeError, ValueError):
-            m = n = p = None      # the loader reports the bad matrix with its key
-        if m is not None:
-            zeros = {'Kx': np.zeros((m, n)).tolist()}
-            kind = ctrl.get('type')
-            if kind in ('output_coupled_constant', 'seed004_constant'):
-                zeros['Kg'] = np.zeros((m, p)).tolist()
-            elif kind in ('output_coupled_adaptive', 'seed004_adaptive'):
-                zeros['Ld'] = np.zeros((m, p)).tolist()
-                zeros['Xi'] = np.zeros((p, p)).tolist()
-            ctrl['gains'] = zeros
-    obs = data.get('observer')
-    if isinstance(obs, dict) and obs.get('type') == 'uio':
-        for key in ('file', 'H', 'J1'):
-            obs.pop(key, None)
-        obs['design'] = 'placement'
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', UserWarning)     # zero gains are not Hurwitz
-        scenario = scenario_from_dict(data, path)
-    return scenario, spec
-
-
-def _matrix(spec: dict, key: str, default, cols: int) -> np.ndarray:
-    value = spec.get(key, default)
-    try:
-        mat = np.atleast_2d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError):
-        raise ConfigError(f'design.{key}', 'expected a matrix of numbers') from None
-    if mat.ndim != 2 or mat.shape[1] != cols or not np.all(np.isfinite(mat)):
-        raise ConfigError(f'design.{key}', f'expected finite rows of {cols} numbers, got '
-                                           f'shape {mat.shape}')
-    return mat
-
-
-def _positive(spec: dict, key: str, default: float) -> float:
-    value = spec.get(key, default)
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f'design.{key}', f'expected a number, got {value!r}') from None
-    if not np.isfinite(val) or val <= 0:
-        raise ConfigError(f'design.{key}', f'must be a finite number > 0, got {val}')
-    return val
-
-
-def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
-    """
-    Build the :class:`~ft_formation.core.lmi.seed004.Seed004Problem` of a scenario.
+    Build the output-coupled FTC problem (``OutputCoupledProblem``) of a scenario.
 
     Parameters
     ----------
     scenario : Scenario
-        From :func:`load_for_design`.
+        From :func:`~ft_formation.design.from_scenario.load_for_design`.
     spec : dict
         Its ``design:`` mapping.
 
     Returns
     -------
-    Seed004Problem
+    OutputCoupledProblem
         The problem (formulation from ``design.method``).
 
     Raises
@@ -161,8 +74,8 @@ def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
                                            f'{method!r}')
     ctrl = scenario.controller
     if getattr(ctrl, 'law', None) is None:
-        raise ConfigError('controller.type', f'{method} designs a seed 004 controller, '
-                                             f'got {ctrl.kind!r}')
+        raise ConfigError('controller.type', f'{method} designs an output-coupled FTC '
+                                             f'controller, got {ctrl.kind!r}')
     if len(scenario.graphs) != 1:
         raise ConfigError('graphs.modes', f'seed 004 designs need one fixed graph, got '
                                           f'{len(scenario.graphs)} modes')
@@ -178,15 +91,15 @@ def problem_from_scenario(scenario, spec: dict) -> s4.Seed004Problem:
         E = (u * np.sqrt(np.clip(w, 0.0, None))) @ u.T      # E^T E = ete, E symmetric
     formulation = METHODS[method] or 'thm41'
     try:
-        return s4.Seed004Problem(
+        return s4.OutputCoupledProblem(
             A=model.A, B=model.B, C=model.Cy, F=F,
             laplacian=scenario.graphs[0].laplacian(), E=E,
-            gamma=_positive(spec, 'gamma', 0.1), eps1=_positive(spec, 'eps1', 1.0),
-            eps2=_positive(spec, 'eps2', 1.0), g=float(ctrl.g) if ctrl.g else 1.0,
-            alpha=_positive(spec, 'alpha', 1.0),
-            Cxc0=_matrix(spec, 'Cxc0', np.ones((1, n)), n),
-            Cecx=_matrix(spec, 'Cecx', np.ones((1, n)), n),
-            Cecf=_matrix(spec, 'Cecf', np.ones((1, q)), q),
+            gamma=positive(spec, 'gamma', 0.1), eps1=positive(spec, 'eps1', 1.0),
+            eps2=positive(spec, 'eps2', 1.0), g=float(ctrl.g) if ctrl.g else 1.0,
+            alpha=positive(spec, 'alpha', 1.0),
+            Cxc0=design_matrix(spec, 'Cxc0', np.ones((1, n)), n),
+            Cecx=design_matrix(spec, 'Cecx', np.ones((1, n)), n),
+            Cecf=design_matrix(spec, 'Cecf', np.ones((1, q)), q),
             formulation=formulation, name=scenario.name)
     except ValueError as exc:
         raise ConfigError('design', ' '.join(str(exc).split())) from None
@@ -257,10 +170,10 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
                 or not all(isinstance(b, (int, float)) for b in box) or box[0] > box[1]):
             raise ConfigError('design.d_box', f'expected [lo, hi] with lo <= hi, got {box!r}')
         res = sv.design_verified(
-            pb, law=law, decay=_positive(spec, 'decay', 0.5),
-            observer_decay=_positive(spec, 'observer_decay', 0.5),
-            observer_gain_bound=_positive(spec, 'observer_gain_bound', 1000.0),
-            coupling_gain_bound=_positive(spec, 'coupling_gain_bound', 2.0),
+            pb, law=law, decay=positive(spec, 'decay', 0.5),
+            observer_decay=positive(spec, 'observer_decay', 0.5),
+            observer_gain_bound=positive(spec, 'observer_gain_bound', 1000.0),
+            coupling_gain_bound=positive(spec, 'coupling_gain_bound', 2.0),
             d_box=tuple(float(b) for b in box), progress=lambda line: say(f'  {line}'))
         if not res.feasible:
             say(f'infeasible: {res.reason}')
@@ -287,22 +200,22 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
                             for st in res.steps]}
     for key, mat in gains.items():
         say(f'  {key} = {_fmt(mat)}')
-    target = out or spec.get('out')
-    if target and not out:
-        target = Path(path).parent / target
-    target = Path(target or f'runs/{scenario.name}-gains.yaml')
+    target = gains_target(path, scenario.name, spec, out)
     write_seed004_gains(target, {k: np.asarray(v) for k, v in gains.items()},
-                        {'scenario': scenario.name, **_plain(record)})
+                        {'scenario': scenario.name, **plain(record)})
     say(f'wrote {target}')
     return 0
 
 
-def _plain(value):
-    """Return ``value`` with numpy scalars turned into Python numbers (YAML-safe)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+_run_from_cli = out_and_lines(run)
+_PAPER = 'Liu, Jiang, Patton, Zhang, IEEE TCNS 2018 (seed 004)'
+register('seed004_theorem41', 'output-coupled constant-gain FTC and UIO by the printed LMI '
+         '(15) with the equality relaxation (20)', f'{_PAPER}, Theorem 4.1', _run_from_cli,
+         'seed 004')
+register('seed004_theorem42', 'node-based adaptive FTC by the printed LMI (25)',
+         f'{_PAPER}, Theorem 4.2', _run_from_cli, 'seed 004')
+register('seed004_corollary41', 'node-based adaptive FTC by the printed LMI (31)',
+         f'{_PAPER}, Corollary 4.1', _run_from_cli, 'seed 004')
+register('seed004_verified', 'full-P UIO, dual state feedback, neighbour gain and a '
+         'closed-loop certificate (our verified route)',
+         f'{_PAPER}, Sec. IV, re-derived', _run_from_cli, 'seed 004')
