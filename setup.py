@@ -32,9 +32,12 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         share_files('params'),
+        share_files('params/gains'),
         share_files('msg_schemas'),
         share_files('scripts'),
     ],
+    # The studies' scenarios and gains files travel with their study's code.
+    package_data={'ft_formation.studies': ['*/scenarios/*.yaml', '*/scenarios/gains/*.yaml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ft_formation developers',

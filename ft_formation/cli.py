@@ -92,50 +92,72 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_studies(args) -> int:
+    """Print the paper studies, one line each: name, the paper's reference, the cases."""
+    from ft_formation.studies import studies
+    for study in studies():
+        print(f'{study.name}: {study.paper.reference()} Cases: {", ".join(study.cases)}.')
+    return 0
+
+
+def cmd_methods(args) -> int:
+    """Print the registered methods of every slot (``core/registry.py``), one per line."""
+    from ft_formation.core import registry
+    for kind in registry.KINDS:
+        for method in registry.registered(kind):
+            former = f' (formerly {", ".join(method.aliases)})' if method.aliases else ''
+            print(f'{kind:<10} {method.name}: {method.summary}{former}')
+    return 0
+
+
+def _parse_bags(spec: str | None, where: str) -> dict:
+    """Return ``{variant: Path}`` of ``--bag PATH`` or ``--bag variant=PATH,...``."""
+    bags = {}
+    for item in (spec.split(',') if spec else []):
+        variant, _, path = item.rpartition('=')
+        if not Path(path).exists():
+            raise ConfigError('--bag', f'{path}: no such bag', where)
+        bags[variant or None] = Path(path)
+    return bags
+
+
 def cmd_reproduce(args) -> int:
     """
-    Write an example's report: the paper's figures and claims against our numbers.
+    Write the report of a paper study's cases: the paper's figures and claims against ours.
 
-    A seed 004 scenario (``controller.type: seed004_*``, named ``seed004_case<k>_*``)
-    gets the report of its whole case (``report/seed004.py``: printed, decentralised,
-    verified and verified-decentralised runs); there ``--bag`` is ``PATH`` (of the given
-    scenario) or ``variant=PATH,...``, ``--search`` runs the solver on the printed LMIs
-    and ``--no-verify`` skips the certificate attempt for the printed gains.
+    ``STUDY`` is a study name (``ft-formation studies``) or one of its scenario files (the
+    case it belongs to). ``--bag`` gives bags already recorded (``PATH`` for the case's
+    main scenario, or ``variant=PATH,...``); ``--ros`` records them first.
     """
-    from ft_formation.core.engine import simulate
-    from ft_formation.report.seed000 import write_report
-    for item in (args.bag.split(',') if args.bag else []):
-        path = item.split('=', 1)[-1]
-        if not Path(path).exists():
-            raise ConfigError('--bag', f'{path}: no such bag', args.scenario)
-    scenario = _load(args.scenario)
-    from ft_formation.report import seed004
-    if seed004.handles(scenario):
-        path = seed004.reproduce(args.scenario, out=args.out, bags=args.bag,
-                                 duration=args.duration, design=not args.no_design,
-                                 solve=args.search, certify=not args.no_verify,
-                                 progress=lambda line: print(f'  {line}', flush=True))
+    from ft_formation import studies
+    target = args.study
+    if target.endswith(('.yaml', '.yml')) or Path(target).is_file():
+        found = studies.study_of_scenario(Path(target))
+        if found is None:
+            _load(target)             # a bad file gets its own one-line error first
+            raise ConfigError('STUDY', 'not a scenario of a paper study '
+                              '(ft-formation studies lists them)', target)
+        study, case, variant = found
+        cases = [case]
+    else:
+        study, variant = studies.find(target), None
+        cases = [args.case] if args.case else list(study.cases)
+    bags = _parse_bags(args.bag, target)
+    if bags and len(cases) != 1:
+        raise ConfigError('--bag', 'give --case with --bag (the bags of one case)', target)
+    if None in bags:       # a bare PATH: the bag of the given scenario, else the main one
+        bags[variant or next(iter(study.cases[cases[0]]))] = bags.pop(None)
+    options = studies.Options(duration=args.duration, search=args.search,
+                              design=not args.no_design, verify=not args.no_verify,
+                              progress=lambda line: print(f'  {line}', flush=True))
+    try:
+        written = studies.reproduce(study, cases, Path(args.out) if args.out else None,
+                                    args.ros, bags, options)
+    except studies.RunFailed as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    for path in written:
         print(f'wrote {path}')
-        return 0
-    if args.duration:
-        import dataclasses
-        scenario = dataclasses.replace(scenario, duration=args.duration)
-    out = Path(args.out or f'runs/{scenario.name}-report')
-    print(f'{scenario.name}: offline run ({scenario.duration} s)', flush=True)
-    trace = simulate(scenario)
-    ros_trace = None
-    if args.bag:
-        from ft_formation.report.bag import trace_from_bag
-        n_ticks = int(round(scenario.duration / scenario.dt)) + 1
-        ros_trace = trace_from_bag(args.bag, scenario.name, range(1, scenario.n_agents + 1),
-                                   scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
-    command = f'ft-formation reproduce {args.scenario}'
-    print('verification runs (zero initial state, worst delay) ...', flush=True)
-    path = write_report(scenario, out, trace, command, ros_trace=ros_trace,
-                        ros_command=f'scripts/run_formation.sh --scenario {args.scenario}',
-                        verify=not args.no_verify, design=not args.no_design,
-                        search=args.search, progress=lambda line: print(f'  {line}', flush=True))
-    print(f'wrote {path}')
     return 0
 
 
@@ -230,10 +252,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--scenario', required=True)
     p.add_argument('--out')
     p.set_defaults(func=cmd_report)
-    p = sub.add_parser('reproduce', help='report of a paper example (figures, claims, checks)')
-    p.add_argument('scenario')
-    p.add_argument('--out', help='output directory (default runs/<name>-report)')
-    p.add_argument('--bag', help='bag of the same scenario run over ROS, to compare')
+    p = sub.add_parser('studies', help='list the paper studies with their references')
+    p.set_defaults(func=cmd_studies)
+    p = sub.add_parser('methods', help='list the registered observers, controllers, vehicles, '
+                                       'allocators')
+    p.set_defaults(func=cmd_methods)
+    p = sub.add_parser('reproduce', help="report of a paper study's cases (figures, claims, "
+                                         'checks)')
+    p.add_argument('study', help='a study name (ft-formation studies) or one of its scenarios')
+    p.add_argument('--case', help='one case of the study (default: all)')
+    p.add_argument('--ros', action='store_true',
+                   help="run the case's scenarios over ROS first (scripts/run_formation.sh)")
+    p.add_argument('--out', help='output directory (default runs/<study>/<case>)')
+    p.add_argument('--bag', help="bags already recorded: PATH (the case's main scenario) or "
+                                 'variant=PATH,...')
     p.add_argument('--duration', type=float, help='override the scenario duration (s)')
     p.add_argument('--no-verify', action='store_true', help='skip the verification runs')
     p.add_argument('--no-design', action='store_true', help='skip the LMI design section')

@@ -7,9 +7,10 @@ through the offline engine, computes its ``summary.json`` numbers (``metrics.sum
 no figure) and compares every number with the recorded one: ``|a - b| <= tol * max(1, |b|)``
 with ``tol = 1e-9``. Exit 0 when all agree, 1 with one line per difference.
 
-``--record`` runs every scenario under ``params/`` and writes the file anew: do it only for
-a change that is MEANT to change results, and say so in the commit. A scenario whose file
-moves keeps its record: the ``path`` of its entry is updated, its numbers are not.
+``--record`` runs every scenario under ``params/`` and of every study
+(``ft_formation/studies/*/scenarios/``) and writes the file anew: do it only for a change
+that is MEANT to change results, and say so in the commit. A scenario whose file moves
+keeps its record: the ``path`` of its entry is updated, its numbers are not.
 
 Keys that are not results are left out: wall-clock times and file paths.
 """
@@ -84,12 +85,20 @@ def summary_of(path: Path) -> dict:
     return flatten(summary)
 
 
-def record(paths) -> dict:
-    """Return the golden record of the given scenario files (keys: file stems)."""
+def scenario_files() -> dict:
+    """Return ``{key: path}`` of every scenario: ``params/`` by stem, studies as STUDY_STEM."""
+    files = {path.stem: path for path in sorted((REPO / 'params').glob('*.yaml'))}
+    for path in sorted((REPO / 'ft_formation' / 'studies').glob('*/scenarios/*.yaml')):
+        files[f'{path.parents[1].name}_{path.stem}'] = path
+    return files
+
+
+def record(files: dict) -> dict:
+    """Return the golden record of the given ``{key: scenario file}``."""
     entries = {}
-    for path in paths:
+    for key, path in files.items():
         print(f'recording {path.relative_to(REPO)}', flush=True)
-        entries[path.stem] = {'path': str(path.relative_to(REPO)), 'summary': summary_of(path)}
+        entries[key] = {'path': str(path.relative_to(REPO)), 'summary': summary_of(path)}
     return entries
 
 
@@ -119,13 +128,16 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(REPO))
     if args.record:
         GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-        entries = record(sorted((REPO / 'params').glob('*.yaml')))
+        entries = record(scenario_files())
         GOLDEN.write_text(json.dumps(entries, indent=1, sort_keys=True) + '\n',
                           encoding='utf-8')
         print(f'wrote {GOLDEN.relative_to(REPO)} ({len(entries)} scenarios)')
         return 0
     golden = json.loads(GOLDEN.read_text(encoding='utf-8'))
+    unrecorded = sorted(set(scenario_files()) - set(golden))
     problems = check(golden, only=set(args.names))
+    problems += [f'{key}: a scenario without a record (--record, and say why)'
+                 for key in unrecorded if not args.names]
     for line in problems[:200]:
         print(line)
     if problems:

@@ -105,3 +105,13 @@ def test_package_modules_are_installed(ament_env):
     assert site, 'no site-packages in the install'
     assert (site[0] / PACKAGE / '__init__.py').is_file()
     assert not (site[0] / 'test').exists(), 'the test folder must not be installed'
+
+
+def test_studies_install_with_their_scenarios(ament_env):
+    """Every study's scenarios and gains files are installed beside its code."""
+    site = list(ament_env.glob('lib/python3*/site-packages'))[0] / PACKAGE / 'studies'
+    source = Path(__file__).resolve().parents[1] / PACKAGE / 'studies'
+    wanted = sorted(p.relative_to(source) for p in source.glob('*/scenarios/**/*.yaml'))
+    assert len(wanted) >= 9
+    missing = [str(p) for p in wanted if not (site / p).is_file()]
+    assert not missing, missing

@@ -7,7 +7,11 @@ from ft_formation.core.gains_file import read_gains
 import pytest
 import yaml
 
-EX1 = Path(__file__).resolve().parents[1] / 'params' / 'seed000_example1.yaml'
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
+EX1 = YU2024 / 'example1.yaml'
+PARAMS = Path(__file__).resolve().parents[1] / 'params'
 
 
 def _scenario(tmp_path, **design):
@@ -47,20 +51,17 @@ def test_design_bad_input_exit_2(tmp_path, capsys, change, key):
     assert len(err) == 1 and key in err[0] and str(path) in err[0]
 
 
-PARAMS = Path(__file__).resolve().parents[1] / 'params'
-
-
 def _seed004(tmp_path, name, **design):
-    data = yaml.safe_load((PARAMS / f'{name}.yaml').read_text())
+    data = yaml.safe_load((LIU2018 / f'{name}.yaml').read_text())
     data['design'].update(design)
     data['design'] = {k: v for k, v in data['design'].items() if v is not None}
-    # The gains files are referenced relative to the scenario: point them at params/.
+    # The gains files are referenced relative to the scenario: point them at its folder.
     for section in ('observer', 'controller'):
         sec = data[section]
         if 'file' in sec:
-            sec['file'] = str(PARAMS / sec['file'])
+            sec['file'] = str(LIU2018 / sec['file'])
         if isinstance(sec.get('gains'), dict) and 'file' in sec['gains']:
-            sec['gains']['file'] = str(PARAMS / sec['gains']['file'])
+            sec['gains']['file'] = str(LIU2018 / sec['gains']['file'])
     path = tmp_path / f'{name}.yaml'
     path.write_text(yaml.safe_dump(data))
     return path
@@ -70,7 +71,7 @@ def test_design_seed004_verified_case1_writes_certified_gains(tmp_path, capsys):
     from ft_formation.core.gains_file import read_seed004_gains
     from ft_formation.core.scenario import load_scenario
     out = tmp_path / 'g.yaml'
-    path = _seed004(tmp_path, 'seed004_case1_verified', out=None)
+    path = _seed004(tmp_path, 'case1_verified', out=None)
     assert main(['design', str(path), '--out', str(out)]) == 0
     text = capsys.readouterr().out
     assert 'certified ||z||_2 / ||d||_2 <' in text and 'wrote' in text
@@ -79,7 +80,7 @@ def test_design_seed004_verified_case1_writes_certified_gains(tmp_path, capsys):
     assert meta['method'] == 'seed004_verified' and meta['gamma_certified'] > 0
     assert all(st['min_margin'] > 0 for st in meta['steps'])
     # The committed gains file is what this design produces (up to solver tolerance).
-    committed, _ = read_seed004_gains(PARAMS / 'gains' / 'seed004_case1_verified.yaml')
+    committed, _ = read_seed004_gains(LIU2018 / 'gains' / 'case1_verified.yaml')
     for key in gains:
         np_close = abs(gains[key] - committed[key]).max() <= 1e-3 * max(
             1.0, abs(committed[key]).max())
@@ -96,8 +97,8 @@ def test_design_seed004_verified_case1_writes_certified_gains(tmp_path, capsys):
     ('seed004_theorem41', 'rank(C F) = 0 < q = 3'),
     ('seed004_corollary41', 'A Hurwitz'), ('seed004_theorem42', 'LMI (25)')])
 def test_design_seed004_printed_infeasible_exit_1(tmp_path, capsys, method, cause):
-    name = 'seed004_case1_verified' if method.endswith('41') and 'theorem' in method else \
-        'seed004_case2_verified'
+    name = 'case1_verified' if method.endswith('41') and 'theorem' in method else \
+        'case2_verified'
     out = tmp_path / 'g.yaml'
     # solve_if_proven false: the proof suffices here (the solves take minutes).
     path = _seed004(tmp_path, name, method=method, solve_if_proven=False)
@@ -113,14 +114,14 @@ def test_design_seed004_printed_infeasible_exit_1(tmp_path, capsys, method, caus
     ({'d_box': [2.0, 1.0]}, 'design.d_box'), ({'decay': -1.0}, 'design.decay'),
     ({'Cxc0': [[1, 0]]}, 'design.Cxc0')])
 def test_design_seed004_bad_input_exit_2(tmp_path, capsys, change, key):
-    path = _seed004(tmp_path, 'seed004_case2_verified', **change)
+    path = _seed004(tmp_path, 'case2_verified', **change)
     assert main(['design', str(path), '--out', str(tmp_path / 'g.yaml')]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0] and str(path) in err[0]
 
 
 def test_design_seed004_rejects_seed000_options(tmp_path, capsys):
-    path = _seed004(tmp_path, 'seed004_case1_verified')
+    path = _seed004(tmp_path, 'case1_verified')
     assert main(['design', str(path), '--theorem', '1']) == 2
     assert 'seed 000 options' in capsys.readouterr().err
 
@@ -139,7 +140,7 @@ def test_design_uio_lmi_writes_the_default_uio_gains(tmp_path, capsys):
     """default_uio.yaml: the observer's H, J1 by LMI (15), equal to the committed file."""
     import numpy as np
     from ft_formation.core.gains_file import read_seed004_gains
-    params = EX1.parent
+    params = PARAMS
     out = tmp_path / 'uio.yaml'
     assert main(['design', str(params / 'default_uio.yaml'), '--out', str(out)]) == 0
     assert 'wrote' in capsys.readouterr().out
@@ -152,7 +153,7 @@ def test_design_uio_lmi_writes_the_default_uio_gains(tmp_path, capsys):
 
 def test_design_uio_lmi_infeasible_exit_1(tmp_path, capsys):
     """Position-only measurement: rank(C F) < q, one infeasible line and no file."""
-    data = yaml.safe_load((EX1.parent / 'default_uio.yaml').read_text())
+    data = yaml.safe_load((PARAMS / 'default_uio.yaml').read_text())
     data['agents']['model']['Cy'] = [[1, 0, 0, 0], [0, 0, 1, 0]]
     del data['observer']['file']
     data['observer']['design'] = 'placement'

@@ -1,6 +1,7 @@
 """Tests of seed 000's LMI designs (ft_formation.design.delayed_consensus_hinf), Theorems 1-3."""
 
 import dataclasses
+from pathlib import Path
 
 import cvxpy as cp
 from ft_formation.core.errors import ConfigError
@@ -9,6 +10,8 @@ from ft_formation.core.scenario import load_scenario
 from ft_formation.design import delayed_consensus_hinf as s0
 import numpy as np
 import pytest
+
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
 
 A2 = np.array([[0.0, 1.0], [0.0, 0.0]])
 B2 = np.array([[0.0], [1.0]])
@@ -163,7 +166,7 @@ def test_theorem2_and_3_small():
 
 
 def test_from_scenario_and_bad_keys():
-    sc = load_scenario('params/seed000_example1.yaml')
+    sc = load_scenario(str(YU2024 / 'example1.yaml'))
     p = s0.DelayedConsensusProblem.from_scenario(sc)
     assert p.tau_bar == 0.4 and p.gamma == 12.5 and p.deltas[0] == 0.8
     bad = [({'tau_bar': None}, 'design.tau_bar'), ({'mu_bar': 1.0}, 'design.mu_bar'),

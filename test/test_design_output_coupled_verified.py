@@ -1,5 +1,7 @@
 """Tests of the verified seed 004 design (ft_formation.design.output_coupled_ftc_verified)."""
 
+from pathlib import Path
+
 from ft_formation.core.uio import augment, observer_matrices
 from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as v
@@ -7,6 +9,8 @@ from ft_formation.design import printed_cases
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
+
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
 
 
 def toy(**kw):
@@ -150,9 +154,7 @@ def test_bad_law_and_box():
 
 def test_modal_certificate_equals_the_full_one():
     from ft_formation.core.gains_file import read_seed004_gains
-    from pathlib import Path
-    gains, _ = read_seed004_gains(Path(__file__).resolve().parents[1] / 'params' / 'gains'
-                                  / 'seed004_case1_verified.yaml')
+    gains, _ = read_seed004_gains(LIU2018 / 'gains' / 'case1_verified.yaml')
     pb = printed_cases.case1_problem()
     args = (pb, gains['Kx'], gains['Kg'], gains['H'], gains['J1'])
     modal = v.certify_closed_loop(*args, modal=True)

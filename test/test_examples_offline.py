@@ -30,6 +30,8 @@ import numpy as np
 import pytest
 import yaml
 
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+
 PARAMS = Path(__file__).resolve().parents[1] / 'params'
 #: Whole-file budget (s) of the offline runs; each run is also printed (pytest -s).
 RUN_BUDGET = 60.0
@@ -59,19 +61,19 @@ def _relative_errors(trace):
 @pytest.fixture(scope='module')
 def ex1():
     """Run Example 1 (20 s at 100 Hz)."""
-    return _run(load_scenario(PARAMS / 'seed000_example1.yaml'), 'example1')
+    return _run(load_scenario(YU2024 / 'example1.yaml'), 'example1')
 
 
 @pytest.fixture(scope='module')
 def ex2():
     """Run Example 2 (20 s at 100 Hz)."""
-    return _run(load_scenario(PARAMS / 'seed000_example2.yaml'), 'example2')
+    return _run(load_scenario(YU2024 / 'example2.yaml'), 'example2')
 
 
 @pytest.fixture(scope='module')
 def sc3():
     """Load Example 3."""
-    return load_scenario(PARAMS / 'seed000_example3.yaml')
+    return load_scenario(YU2024 / 'example3.yaml')
 
 
 @pytest.fixture(scope='module')
@@ -83,7 +85,7 @@ def ex3(sc3):
 @pytest.fixture(scope='module')
 def ex3_nominal():
     """Run Example 3 without the simulated Delta A (everything else as printed)."""
-    path = PARAMS / 'seed000_example3.yaml'
+    path = YU2024 / 'example3.yaml'
     data = yaml.safe_load(path.read_text(encoding='utf-8'))
     data = copy.deepcopy(data)
     del data['agents']['model']['delta_A']

@@ -44,7 +44,7 @@ def test_comparator_sees_every_kind_of_difference():
 def test_every_scenario_reproduces_its_recorded_summary():
     golden = _golden()
     record = __import__('json').loads(golden.GOLDEN.read_text(encoding='utf-8'))
-    assert len(record) >= 11
+    assert set(golden.scenario_files()) == set(record)   # every scenario has its record
     problems = golden.check(record)
     assert problems == [], '\n'.join(problems[:40])
 
@@ -52,9 +52,9 @@ def test_every_scenario_reproduces_its_recorded_summary():
 def test_a_changed_result_fails_the_check():
     golden = _golden()
     record = __import__('json').loads(golden.GOLDEN.read_text(encoding='utf-8'))
-    entry = dict(record['seed004_case1_printed'])
+    entry = dict(record['liu2018_case1_printed'])
     summary = dict(entry['summary'])
     key = next(k for k, v in summary.items() if isinstance(v, float) and v != 0.0)
     summary[key] *= 1.0 + 1e-6
-    problems = golden.check({'seed004_case1_printed': {**entry, 'summary': summary}})
+    problems = golden.check({'liu2018_case1_printed': {**entry, 'summary': summary}})
     assert len(problems) == 1 and key in problems[0]

@@ -13,8 +13,10 @@ import pytest
 import scipy.linalg
 import yaml
 
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 PARAMS = Path(__file__).resolve().parents[1] / 'params'
-CASE2 = PARAMS / 'seed004_case2_printed.yaml'
+CASE2 = LIU2018 / 'case2_printed.yaml'
 W = np.array([[0, 0.3299, 0.3299], [0.2772, 0, 0.2772], [0.3299, 0.2772, 0]])
 LA = np.array([[0.6598, -0.3299, -0.3299], [-0.2772, 0.5544, -0.2772],
                [-0.3299, -0.2772, 0.6071]])

@@ -10,9 +10,12 @@ import time
 from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_executable
 import pytest
 
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 
 REPO = Path(__file__).resolve().parents[1]
-EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
+EXAMPLE1 = YU2024 / 'example1.yaml'
 
 pytestmark = pytest.mark.ros
 
@@ -209,7 +212,7 @@ def test_agent_drops_and_counts_bad_physics_messages(ros_node, tmp_path):
     node.create_subscription(JointState, '/agent_1/telemetry',
                              lambda m: telemetry.append(m), qos_for('agent_telemetry'))
     bad = node.create_publisher(JointState, '/agent_2/physics_state', qos_for('physics_state'))
-    scenario = REPO / 'params' / 'seed004_case2_printed.yaml'
+    scenario = LIU2018 / 'case2_printed.yaml'
     with ProcessGroup() as group:
         agent = _start(group, 'agent', ['-p', f'scenario:={scenario}', '-p', 'agent_id:=1'],
                        env, tmp_path)

@@ -15,9 +15,11 @@ import numpy as np
 import pytest
 import yaml
 
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 PARAMS = Path(__file__).resolve().parents[1] / 'params'
-CASE1 = PARAMS / 'seed004_case1_printed.yaml'
-CASE2 = PARAMS / 'seed004_case2_printed.yaml'
+CASE1 = LIU2018 / 'case1_printed.yaml'
+CASE2 = LIU2018 / 'case2_printed.yaml'
 
 # A small hand-built agent: n = 2, m = 2, p = 1.
 B = np.array([[1.0, 0.0], [0.0, 2.0]])

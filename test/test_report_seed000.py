@@ -5,17 +5,17 @@ from pathlib import Path
 
 from ft_formation.core.engine import simulate
 from ft_formation.core.scenario import load_scenario
-from ft_formation.report import seed000
+from ft_formation.studies.yu2024 import report as seed000
 import numpy as np
 import pytest
 
-PARAMS = Path(__file__).resolve().parents[1] / 'params'
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
 
 
 @pytest.fixture(scope='module')
 def example1():
     """Return Example 1 shortened to 12 s (covers convergence and the disturbance)."""
-    return dataclasses.replace(load_scenario(PARAMS / 'seed000_example1.yaml'), duration=12.0)
+    return dataclasses.replace(load_scenario(YU2024 / 'example1.yaml'), duration=12.0)
 
 
 def test_performance_output_removes_the_common_error(example1):
@@ -64,9 +64,9 @@ def test_design_section_certifies_the_paper_gains_and_checks_ours(example1):
     assert '(stable)' in text
 
 
-@pytest.mark.parametrize('name', ['seed000_example1', 'seed000_example3'])
+@pytest.mark.parametrize('name', ['example1', 'example3'])
 def test_claims_of_a_run_shorter_than_the_claim_windows(name):
-    scenario = load_scenario(Path(__file__).resolve().parents[1] / 'params' / f'{name}.yaml')
+    scenario = load_scenario(YU2024 / f'{name}.yaml')
     trace = simulate(scenario, duration=2.0)
     rows = seed000.claims(scenario, trace, 'cmd')
     assert any('not reached: the run ends before' in row for row in rows)

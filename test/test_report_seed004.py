@@ -13,15 +13,15 @@ from pathlib import Path
 import re
 
 from ft_formation import cli
-from ft_formation.report import seed004
+from ft_formation.studies.liu2018 import report as seed004
 import numpy as np
 import pytest
 
-PARAMS = Path(__file__).resolve().parents[1] / 'params'
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
 
 
 def _runs(case, duration):
-    scenarios = seed004.case_scenarios(case, PARAMS, duration=duration)
+    scenarios = seed004.case_scenarios(case, LIU2018, duration=duration)
     traces = seed004.run_variants(scenarios)
     zero = seed004.run_variants({v: seed004.zero_state_variant(s)
                                  for v, s in scenarios.items()})
@@ -240,7 +240,7 @@ def test_bad_inputs_raise(case1):
     with pytest.raises(ValueError, match='lo <= hi'):
         seed004.d_box_check(traces['printed'], (1.0, 0.0))
     with pytest.raises(ValueError):
-        seed004.case_of('seed004_case7_printed')
+        seed004.case_of('liu2018_case7_printed')
     with pytest.raises(ValueError):
         seed004.parse_bags('nonsense=x', 'printed')
     assert seed004.parse_bags('a/bag', 'verified') == {'verified': 'a/bag'}
@@ -250,17 +250,17 @@ def test_bad_inputs_raise(case1):
 
 def test_cli_reproduce_dispatches_to_the_case_report(tmp_path, capsys):
     """``ft-formation reproduce`` of a seed 004 scenario writes the case report."""
-    rc = cli.main(['reproduce', str(PARAMS / 'seed004_case1_verified.yaml'), '--duration',
+    rc = cli.main(['reproduce', str(LIU2018 / 'case1_verified.yaml'), '--duration',
                    '9', '--out', str(tmp_path), '--no-design'])
     assert rc == 0
     text = (tmp_path / 'report.md').read_text()
     assert text.startswith('# Seed 004, Case 1')
     assert (tmp_path / 'fig4_faults.png').exists()
-    rc = cli.main(['reproduce', str(PARAMS / 'seed004_case1_verified.yaml'), '--duration',
+    rc = cli.main(['reproduce', str(LIU2018 / 'case1_verified.yaml'), '--duration',
                    '9', '--out', str(tmp_path), '--bag', f'bogus={tmp_path}'])
     assert rc == 2
     assert '--bag' in capsys.readouterr().err
-    rc = cli.main(['reproduce', str(PARAMS / 'seed004_case1_verified.yaml'), '--duration',
+    rc = cli.main(['reproduce', str(LIU2018 / 'case1_verified.yaml'), '--duration',
                    '9', '--out', str(tmp_path), '--bag', f'printed={tmp_path / "none"}'])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and 'no such bag' in err[0]

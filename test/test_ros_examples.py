@@ -8,6 +8,8 @@ from ft_formation.launch_util import isolated_ros_env
 import numpy as np
 import pytest
 
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+
 REPO = Path(__file__).resolve().parents[1]
 #: Example and the shortened duration (s) its ROS run gets in the suite.
 EXAMPLES = {1: 6.0, 2: 6.0, 3: 8.0}
@@ -20,7 +22,7 @@ def _run(example: int, tmp_path_factory):
     from ft_formation.core.engine import simulate
     from ft_formation.core.scenario import load_scenario
     from ft_formation.report.bag import trace_from_bag
-    path = REPO / 'params' / f'seed000_example{example}.yaml'
+    path = YU2024 / f'example{example}.yaml'
     scenario = dataclasses.replace(load_scenario(path), duration=EXAMPLES[example])
     out = tmp_path_factory.mktemp(f'example{example}')
     proc = subprocess.run(

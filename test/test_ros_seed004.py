@@ -19,10 +19,12 @@ from ft_formation.report.bag import last_agent_diagnostics
 import numpy as np
 import pytest
 
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 REPO = Path(__file__).resolve().parents[1]
-SCENARIO = REPO / 'params' / 'seed004_case2_printed.yaml'
+SCENARIO = LIU2018 / 'case2_printed.yaml'
 DURATION = 10.0
-CASE1 = REPO / 'params' / 'seed004_case1_verified.yaml'
+CASE1 = LIU2018 / 'case1_verified.yaml'
 CASE1_DURATION = 8.0
 #: Largest physics lag (ticks) searched when matching xi_phys to the recorded states.
 MAX_LAG = 40

@@ -13,10 +13,13 @@ import numpy as np
 import pytest
 import yaml
 
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 
 PARAMS = Path(__file__).resolve().parents[1] / 'params'
 DEFAULT = PARAMS / 'default.yaml'
-EXAMPLE1 = PARAMS / 'seed000_example1.yaml'
+EXAMPLE1 = YU2024 / 'example1.yaml'
 
 
 def _data(path=DEFAULT):
@@ -466,8 +469,8 @@ def test_gains_file_round_trip(tmp_path):
 
 
 # ------------------------------------------------------------------ Delta A, design, gains file
-EXAMPLE2 = PARAMS / 'seed000_example2.yaml'
-EXAMPLE3 = PARAMS / 'seed000_example3.yaml'
+EXAMPLE2 = YU2024 / 'example2.yaml'
+EXAMPLE3 = YU2024 / 'example3.yaml'
 
 
 def test_example2_and_3_load():
@@ -666,8 +669,8 @@ def test_gains_file_errors(tmp_path):
 
 
 # ------------------------------------------------------------------ seed 004
-CASE1 = PARAMS / 'seed004_case1_printed.yaml'
-CASE2 = PARAMS / 'seed004_case2_printed.yaml'
+CASE1 = LIU2018 / 'case1_printed.yaml'
+CASE2 = LIU2018 / 'case2_printed.yaml'
 
 
 @pytest.fixture
@@ -685,7 +688,7 @@ def test_seed004_cases_load(quiet):
                        ('case1_decentralised', 'decentralised_ftc'),
                        ('case2_printed', 'output_coupled_adaptive'),
                        ('case2_decentralised', 'decentralised_ftc')):
-        sc = load_scenario(PARAMS / f'seed004_{name}.yaml')
+        sc = load_scenario(LIU2018 / f'{name}.yaml')
         assert sc.controller.kind == kind and sc.controller.law in ('constant', 'adaptive',
                                                                     'decentralised')
         assert sc.controller.check['hurwitz'], name

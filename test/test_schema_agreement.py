@@ -10,9 +10,12 @@ from ft_formation.launch_util import isolated_ros_env, ProcessGroup, resolve_exe
 import pytest
 import yaml
 
+YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
+LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
+
 REPO = Path(__file__).resolve().parents[1]
-EXAMPLE1 = REPO / 'params' / 'seed000_example1.yaml'
-CASE2 = REPO / 'params' / 'seed004_case2_printed.yaml'
+EXAMPLE1 = YU2024 / 'example1.yaml'
+CASE2 = LIU2018 / 'case2_printed.yaml'
 
 
 def test_every_schema_file_is_known_and_complete():

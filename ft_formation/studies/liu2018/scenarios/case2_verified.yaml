@@ -1,18 +1,18 @@
 # Seed 004, Case 2 (Sec. V) with the package's VERIFIED design instead of the paper's
-# printed gains (those are in seed004_case2_printed.yaml; the decentralised baseline of
-# the paper's ref. [15] in seed004_case2_decentralised.yaml).
+# printed gains (those are in case2_printed.yaml; the decentralised baseline of
+# the paper's ref. [15] in case2_decentralised.yaml).
 # Paper: Liu, Jiang, Patton, Zhang, IEEE TCNS 2018; numbers from
 # ../shared/papers/notes_004.md, Sec. 5.2.
 #
 # Model, graph, interaction, faults and initial states are those of
-# seed004_case2_printed.yaml (its header lists every reading and choice), except:
+# case2_printed.yaml (its header lists every reading and choice), except:
 # * The printed Theorem 4.2 (LMI (25)) and Corollary 4.1 (LMI (31)) are infeasible:
 #   their Young bounds leave I (x) He(Q_d0 A) alone, so A must be Hurwitz, and A has the
 #   rotor-angle integrator at 0 (ft-formation design with method seed004_theorem42 /
 #   seed004_corollary41 shows it).
 # * The interaction bound of Assumption 2.2 is the provable Cauchy-Schwarz bound, not
 #   the printed L_a (x) C_a^T C_a (see interaction.bound).
-# * Gains from `ft-formation design params/seed004_case2_verified.yaml`
+# * Gains from `ft-formation design ft_formation/studies/liu2018/scenarios/case2_verified.yaml`
 #   (design/output_coupled_ftc_verified.py): (1) UIO with a full Lyapunov matrix and the
 #   interaction channel attenuated; (2) K_x by the dual LMI, robust to every xi within
 #   the bound; (3) L_d by a local search on the disagreement modes at d_i = alpha,
@@ -23,7 +23,7 @@
 #   (the residual is in the gains file); the box certificate does not need it, but it
 #   needs the run to keep d_i(t) in [0, 2], which the report checks.
 
-name: seed004_case2_verified
+name: liu2018_case2_verified
 description: >-
   Seed 004, Case 2: three-machine power system coupled by sin(delta_i - delta_j) line
   terms, complete communication graph, steam-valve faults, UIO, node-based adaptive FTC
@@ -89,19 +89,19 @@ faults:             # 5.2.5; sat(z) read as clip(z, -1, 1)
 
 observer:
   type: uio         # F = B (default)
-  file: gains/seed004_case2_verified.yaml   # H, J_1 of the verified design
+  file: gains/case2_verified.yaml   # H, J_1 of the verified design
   compensate: true  # -K_f f_hat of Eq. (21)
 
 controller:
   type: output_coupled_adaptive
   tau: 1.0          # CHOICE: tau_i (not given)
   d0: 1.0           # CHOICE: d_i(0) (not given); inside the certified box [0, 2]
-  gains: {file: gains/seed004_case2_verified.yaml}   # K_x, L_d, Xi_d
+  gains: {file: gains/case2_verified.yaml}   # K_x, L_d, Xi_d
 
 design:
-  # ft-formation design params/seed004_case2_verified.yaml (writes the file above).
+  # ft-formation design ft_formation/studies/liu2018/scenarios/case2_verified.yaml (writes the file above).
   method: seed004_verified
-  out: gains/seed004_case2_verified.yaml
+  out: gains/case2_verified.yaml
   gamma: 0.1                      # gamma_d (5.2.6), only compared against
   alpha: 1.0                      # 5.2.6
   Cxc0: [[0.01, 0.1, 0.15, 1]]    # C_xd0 (5.2.6)

@@ -4,7 +4,7 @@
 # ../shared/papers/notes_000.md (Sec. 4 and Sec. 7); each reading of a garbled passage
 # is commented where it is used.
 
-name: seed000_example1
+name: yu2024_example1
 description: >-
   Seed 000, Example 1: N = 4 double integrators, fixed Laplacian, tau(t) = 0.2 - 0.2 cos t,
   pulse disturbance on 10-12 s, the paper's gains K1, K2; full-state feedback, no faults.

@@ -10,7 +10,7 @@ given, compared with a ROS run of the same scenario):
 * ``verified``: the package's verified design (``design/output_coupled_ftc_verified.py``);
 * ``verified_decentralised``: the verified ``K_x`` without the neighbour term (built
   here from the verified scenario by switching ``controller.type`` to
-  ``seed004_decentralised``, same gains file).
+  ``decentralised_ftc``, same gains file).
 
 The report redraws Fig. 4 / Fig. 8 (faults and their estimates), Figs. 5-7 / 9-11
 (states, hierarchical against [15]) and, for Case 2, ``d_i(t)`` with the box the
@@ -88,7 +88,7 @@ def handles(scenario) -> bool:
 
 def case_of(name: str) -> int:
     """
-    Return the case number of a seed 004 scenario name ``seed004_case<k>_...``.
+    Return the case number of a case scenario name ``liu2018_case<k>_...``.
 
     Raises
     ------
@@ -96,17 +96,17 @@ def case_of(name: str) -> int:
         The name is not of that form or the case is not 1 or 2.
 
     """
-    found = re.match(r'seed004_case(\d+)_', str(name))
+    found = re.match(r'liu2018_case(\d+)_', str(name))
     if not found or int(found.group(1)) not in SWITCH_TIMES:
-        raise ValueError(f'not a seed 004 case scenario name (seed004_case1_* or '
-                         f'seed004_case2_*): {name!r}')
+        raise ValueError(f'not a case scenario name of this study (liu2018_case1_* or '
+                         f'liu2018_case2_*): {name!r}')
     return int(found.group(1))
 
 
 def variant_of(name: str) -> str:
     """Return the variant (``printed``, ``verified``, ...) of a case scenario name."""
     case = case_of(name)
-    rest = str(name)[len(f'seed004_case{case}_'):]
+    rest = str(name)[len(f'liu2018_case{case}_'):]
     if rest not in VARIANTS:
         raise ValueError(f'unknown seed 004 variant {rest!r} in {name!r}; expected one of '
                          f'{", ".join(VARIANTS)}')
@@ -123,7 +123,7 @@ def decentralised_variant(scenario):
     """
     Return ``scenario`` with ref. [15]'s baseline controller and the same ``K_x``.
 
-    Built from the scenario's raw mapping (``controller.type: seed004_decentralised``,
+    Built from the scenario's raw mapping (``controller.type: decentralised_ftc``,
     the same ``controller.gains``, its other keys dropped) by the loader, so the gains
     file resolves as in the original file; the duration of ``scenario`` is kept.
     """
@@ -149,7 +149,7 @@ def case_scenarios(case: int, params_dir, duration: float | None = None) -> dict
     case : int
         1 or 2.
     params_dir : path
-        Directory of ``seed004_case<k>_{printed,decentralised,verified}.yaml``.
+        Directory of ``case<k>_{printed,decentralised,verified}.yaml``.
     duration : float, optional
         Override of every variant's duration (s).
 
@@ -165,7 +165,7 @@ def case_scenarios(case: int, params_dir, duration: float | None = None) -> dict
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', UserWarning)   # reported in the design section
         for variant in VARIANTS[:3]:
-            out[variant] = load_scenario(Path(params_dir) / f'seed004_case{case}_{variant}.yaml')
+            out[variant] = load_scenario(Path(params_dir) / f'case{case}_{variant}.yaml')
     if duration:
         out = {k: dataclasses.replace(v, duration=float(duration)) for k, v in out.items()}
     out['verified_decentralised'] = decentralised_variant(out['verified'])
@@ -1347,16 +1347,16 @@ def parse_bags(spec: str | None, given_variant: str) -> dict:
 
 def reproduce(scenario_path, out=None, bags: str | None = None,
               duration: float | None = None, design: bool = True, solve: bool = False,
-              certify: bool = True, progress=print) -> Path:
+              certify: bool = True, progress=print, command: str | None = None) -> Path:
     """
     Run the four variants of the case of ``scenario_path`` and write its report.
 
     Parameters
     ----------
     scenario_path : path
-        Any scenario ``seed004_case<k>_*.yaml``; the variants are read from its directory.
+        Any case scenario ``case<k>_*.yaml``; the variants are read from its directory.
     out : path, optional
-        Output directory (default ``runs/seed004/case<k>``).
+        Output directory (default ``runs/liu2018/case<k>``).
     bags : str, optional
         ``--bag`` (:func:`parse_bags`): ROS bags of the variants, compared with the engine.
     duration : float, optional
@@ -1365,6 +1365,8 @@ def reproduce(scenario_path, out=None, bags: str | None = None,
         See :func:`write_report`.
     progress : callable
         Line printer.
+    command : str, optional
+        The command that reproduces the report (written into it).
 
     Returns
     -------
@@ -1374,7 +1376,7 @@ def reproduce(scenario_path, out=None, bags: str | None = None,
     Raises
     ------
     ConfigError
-        A scenario not named ``seed004_case<k>_<variant>``, a bad ``--bag``, a bad
+        A scenario not named ``liu2018_case<k>_<variant>``, a bad ``--bag``, a bad
         scenario file.
 
     """
@@ -1404,10 +1406,10 @@ def reproduce(scenario_path, out=None, bags: str | None = None,
         progress(f'{sc.name}: reading the ROS bag {path}')
         ros[v] = trace_from_bag(path, sc.name, range(1, sc.n_agents + 1), sc.model.n,
                                 sc.model.q, sc.dt, n_ticks)
-    command = f'ft-formation reproduce {scenario_path}'
+    command = command or f'ft-formation reproduce {scenario_path}'
     ros_commands = {v: f'scripts/run_formation.sh --scenario {scenarios[v].file}'
                     + (f' --duration {duration:g}' if duration else '') for v in ros}
-    target = Path(out or f'runs/seed004/case{case}')
+    target = Path(out or f'runs/liu2018/case{case}')
     return write_report(case, target, scenarios, traces, zero_traces=zero, ros_traces=ros,
                         command=command, ros_commands=ros_commands, design=design,
                         solve=solve, certify=certify, progress=progress)

@@ -43,7 +43,7 @@
 #   rates, below), duration 30 s (the last switch is at 20 s), rate 100 Hz, observer
 #   initial state = the true initial state (as every scenario here), no delay, no loss.
 
-name: seed004_case1_printed
+name: liu2018_case1_printed
 description: >-
   Seed 004, Case 1: three quadrotor attitude agents (yaw, pitch, roll), path graph
   2-1-3, motor-voltage faults f_12 and f_34, UIO with the fault re-parametrised onto

@@ -11,7 +11,7 @@
 # amplitude 1 while the design bound E F G_a with E = G_a = 0.5 I allows 0.25; the
 # loader reports it (Scenario.uncertainty_report, 'ft-formation check'), it is no error.
 
-name: seed000_example3
+name: yu2024_example3
 description: >-
   Seed 000, Example 3: N = 6 agents, three double integrators each (3-D), Delta A(t) with
   sin t / cos t entries, tau(t) = 0.6 - 0.6 cos t (<= 1.2 s), pulse disturbance on

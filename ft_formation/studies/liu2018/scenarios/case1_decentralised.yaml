@@ -1,14 +1,14 @@
 # Seed 004, Case 1 with the BASELINE of the paper's ref. [15] (Lan & Patton): the
 # decentralised integrated FE/FTC u_i = -K_x x_hat_i - K_f f_hat_i, no neighbour term,
 # which the paper's Figs. 5-7 compare with the hierarchical scheme. Everything else is
-# params/seed004_case1_printed.yaml (same model, faults, observer with the fault
+# ft_formation/studies/liu2018/scenarios/case1_printed.yaml (same model, faults, observer with the fault
 # re-parametrised onto range(B), initial states, printed K_x); only `name`,
 # `description` and the `controller` section differ. The paper does not print [15]'s
 # gain; we use its printed K_x of Eq. (12) for both, so the comparison isolates the
 # neighbour term g K_g sum_j a_ij (y_i - y_j). The header of that file lists every
 # reading and choice (notes_004 Sec. 5.1).
 #
-name: seed004_case1_decentralised
+name: liu2018_case1_decentralised
 description: >-
   Seed 004, Case 1 with ref. [15]'s decentralised FE/FTC baseline (no neighbour term):
   three quadrotor attitude agents, motor-voltage faults f_12 and f_34, UIO with the fault

@@ -42,7 +42,7 @@
 #   rate 100 Hz, observer initial state = the true initial state, no delay, no loss.
 #   Duration 80 s as the paper's Figs. 9-11.
 
-name: seed004_case2_printed
+name: liu2018_case2_printed
 description: >-
   Seed 004, Case 2: three-machine power system coupled by sin(delta_i - delta_j) line
   terms, complete communication graph, steam-valve faults, UIO, node-based adaptive FTC

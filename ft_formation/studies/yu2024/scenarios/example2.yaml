@@ -9,7 +9,7 @@
 # between the rate bounds, the controller gains (none are reported for Ex 2) and the
 # tau_bar / mu_bar of the LMI design (tau(t) = 0 in this example).
 
-name: seed000_example2
+name: yu2024_example2
 description: >-
   Seed 000, Example 2: N = 4 double integrators, three switching graphs (semi-Markov,
   rates between the paper's bounds), failure-distribution actuator faults on every

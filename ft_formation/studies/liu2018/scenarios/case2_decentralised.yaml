@@ -1,13 +1,13 @@
 # Seed 004, Case 2 with the BASELINE of the paper's ref. [15] (Lan & Patton): the
 # decentralised integrated FE/FTC u_i = -K_x x_hat_i - K_f f_hat_i, no neighbour term,
 # which the paper's Figs. 8-11 compare with the node-based scheme. Everything else is
-# params/seed004_case2_printed.yaml (same model, line interaction, faults, observer,
+# ft_formation/studies/liu2018/scenarios/case2_printed.yaml (same model, line interaction, faults, observer,
 # initial states, printed K_x); only `name`, `description` and the `controller` section
 # differ. The paper does not print [15]'s gain; we use the printed K_x of Eq. (21) for
 # both, so the comparison isolates the adaptive neighbour term. The header of that file
 # lists every reading and choice (notes_004 Sec. 5.2).
 #
-name: seed004_case2_decentralised
+name: liu2018_case2_decentralised
 description: >-
   Seed 004, Case 2 with ref. [15]'s decentralised FE/FTC baseline (no neighbour term):
   three-machine power system coupled by sin(delta_i - delta_j) line terms, steam-valve

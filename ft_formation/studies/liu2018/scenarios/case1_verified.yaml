@@ -1,16 +1,16 @@
 # Seed 004, Case 1 (Sec. V) with the package's VERIFIED design instead of the paper's
-# printed gains (those are in seed004_case1_printed.yaml; the decentralised baseline of
-# the paper's ref. [15] in seed004_case1_decentralised.yaml).
+# printed gains (those are in case1_printed.yaml; the decentralised baseline of
+# the paper's ref. [15] in case1_decentralised.yaml).
 # Paper: Liu, Jiang, Patton, Zhang, IEEE TCNS 2018; numbers from
 # ../shared/papers/notes_004.md, Sec. 5.1.
 #
 # Model, graph, faults, initial states and the fault re-parametrisation F_r = B V are
-# those of seed004_case1_printed.yaml (its header lists every reading and choice).
+# those of case1_printed.yaml (its header lists every reading and choice).
 # What differs, all departures from the paper:
 # * The paper's design route is infeasible here (ft-formation design with
 #   method seed004_theorem41 says why: rank(C F) < q makes Omega_c3 of LMI (15) vanish,
 #   and Q_c0 B = B Q~ (Eq. (20)) needs N_B^T A N_B Hurwitz, which fails).
-# * Gains from `ft-formation design params/seed004_case1_verified.yaml`
+# * Gains from `ft-formation design ft_formation/studies/liu2018/scenarios/case1_verified.yaml`
 #   (design/output_coupled_ftc_verified.py), four steps: (1) UIO H, J_1 with a FULL Lyapunov
 #   matrix (not diag(P_c1, P_c2)), which lifts the rank(C F) condition; (2) K_x from the
 #   dual LMI He(A X - B Y) + 2 beta X < 0 (X = Q_c0^-1, Y = K_x X) instead of the
@@ -20,7 +20,7 @@
 # * C_ecf is mapped onto f_r (see design.Cecf).
 # * The observer starts at the true initial state, like every scenario here.
 
-name: seed004_case1_verified
+name: liu2018_case1_verified
 description: >-
   Seed 004, Case 1: three quadrotor attitude agents (yaw, pitch, roll), path graph
   2-1-3, motor-voltage faults f_12 and f_34, UIO with the fault re-parametrised onto
@@ -78,7 +78,7 @@ faults:             # 5.1.4; sat(z) read as clip(z, -1, 1) (see the header)
 
 observer:
   type: uio
-  # DEPARTURE (as seed004_case1_printed.yaml): F = B V, the fault re-parametrised onto
+  # DEPARTURE (as case1_printed.yaml): F = B V, the fault re-parametrised onto
   # range(B).
   F: [[0, 0, 0],
       [0, 0, 0],
@@ -86,18 +86,18 @@ observer:
       [-0.1304, 0, 0],
       [0, 0.847, 0],
       [0, 0, 0.847]]
-  file: gains/seed004_case1_verified.yaml   # H, J_1 of the verified design
+  file: gains/case1_verified.yaml   # H, J_1 of the verified design
   compensate: true    # -K_f f_hat of Eq. (12)
 
 controller:
   type: output_coupled_constant
   g: 1.0              # 5.1.5
-  gains: {file: gains/seed004_case1_verified.yaml}   # K_x, K_g of the verified design
+  gains: {file: gains/case1_verified.yaml}   # K_x, K_g of the verified design
 
 design:
-  # ft-formation design params/seed004_case1_verified.yaml (writes the file above).
+  # ft-formation design ft_formation/studies/liu2018/scenarios/case1_verified.yaml (writes the file above).
   method: seed004_verified
-  out: gains/seed004_case1_verified.yaml
+  out: gains/case1_verified.yaml
   gamma: 0.1                      # gamma_c (5.1.5), only compared against
   Cxc0: [[1, 0, 1, 1, 0, 1]]      # 5.1.5
   Cecx: [[1, 1, 1, 0, 1, 1]]      # 5.1.5
