@@ -13,10 +13,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -26,7 +23,7 @@
   <!-- filterpy has a pip-backed rosdep key. -->
   <exec_depend>python3-filterpy-pip</exec_depend>
   <!--
-    osqp, cvxpy, clarabel, scs and rosbags have no rosdep key (python3-cvxpy-pip is
+    cvxpy, clarabel, scs and rosbags have no rosdep key (python3-cvxpy-pip is
     end-of-life in rosdistro): they are installed by scripts/setup.sh from
     scripts/requirements.txt into the project's venv.
   -->
