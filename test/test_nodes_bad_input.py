@@ -170,6 +170,38 @@ def test_fault_command_out_of_range_is_rejected_and_state_kept(ros_node, tmp_pat
         assert injector.poll() is None
 
 
+def test_fault_injector_survives_accepted_and_rejected_commands_in_turn(ros_node, tmp_path):
+    """
+    Accepted and rejected commands in turn never stop the injector (issue 13, item 5).
+
+    The sequence that killed it: an accepted lock, four rejected commands (agent out of
+    range, value out of range, unknown name in an expression, garbage), an accepted clear,
+    and one more accepted command whose answer must still come.
+    """
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    responses = []
+    node.create_subscription(String, '/fault_injector/response',
+                             lambda m: responses.append(m.data), qos_for('fault_response'))
+    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    sequence = ['agent=1 channel=1 type=lock start=now', 'agent=7 channel=1 type=bias value=1',
+                'agent=1 channel=1 type=loe value=3', 'agent=1 channel=1 type=loe value=sinx(t)',
+                'garbage !!', 'clear agent=1', 'agent=2 channel=2 type=bias value=0.1']
+    expected = ['accepted', 'rejected', 'rejected', 'rejected', 'rejected', 'accepted',
+                'accepted']
+    with ProcessGroup() as group:
+        injector = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env,
+                          tmp_path)
+        assert _spin_until(executor, lambda: cmd.get_subscription_count() > 0, 20)
+        for k, text in enumerate(sequence):
+            cmd.publish(String(data=text))
+            assert _spin_until(executor, lambda: len(responses) > k, 10), (text, responses)
+            time.sleep(0.2)              # a node that dies on its log call is gone by now
+            assert injector.poll() is None, (text, (tmp_path / 'fault_injector.log').read_text())
+        assert [r.split(':')[0] for r in responses] == expected, responses
+
+
 def test_live_fault_command_from_the_cli(ros_node, tmp_path):
     from std_msgs.msg import String
     from ft_formation.ros.qos import qos_for

@@ -64,8 +64,12 @@ class FaultInjector(Node):
         msg = message_class('fault_response')()
         msg.data = text
         self._response.publish(msg)
-        log = self.get_logger()
-        (log.warning if text.startswith('rejected') else log.info)(text)
+        # One call site per severity: rclpy refuses a call site whose severity changes
+        # ('Logger severity cannot be changed between calls'), which killed the node.
+        if text.startswith('rejected'):
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     def _on_command(self, msg) -> None:
         try:
