@@ -14,11 +14,41 @@ receives on ``/agent_<j>/physics_state`` when no process is late.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import warnings
 
 from ft_formation.core.agent import AgentCore
 from ft_formation.core.run_trace import TraceBuilder
 import numpy as np
+
+
+def with_duration(scenario, duration: float | None):
+    """
+    Return ``scenario`` run for ``duration`` s: the one place that sets a run's horizon.
+
+    The offline engine, every node (``-p duration:=S``) and the CLI (``--duration``) call
+    it, so the switching path, the fault schedule and every agent's tick count cover the
+    same horizon. A longer run than the file's is loaded anew from the file's data, so
+    that the load-time checks (finite time functions, the delay bound) cover it too.
+
+    Parameters
+    ----------
+    scenario : ft_formation.core.scenario.Scenario
+        The loaded scenario.
+    duration : float or None
+        The run's length (s); None or the scenario's own keeps it.
+
+    """
+    if duration is None or float(duration) == scenario.duration:
+        return scenario
+    if float(duration) < scenario.duration:
+        return dataclasses.replace(scenario, duration=float(duration))
+    from ft_formation.core.scenario import scenario_from_dict
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')      # the first load already said them
+        return scenario_from_dict({**scenario.raw, 'duration': float(duration)},
+                                  scenario.file or None)
 
 
 def switching_path(scenario):
@@ -42,7 +72,8 @@ def simulate(scenario, duration: float | None = None, progress=None):
         Called as ``progress(t, duration)`` about once per simulated second.
 
     """
-    duration = scenario.duration if duration is None else float(duration)
+    scenario = with_duration(scenario, duration)
+    duration = scenario.duration
     n_ticks = int(round(duration / scenario.dt)) + 1
     agents = [AgentCore(scenario, i) for i in range(scenario.n_agents)]
     path = switching_path(scenario)

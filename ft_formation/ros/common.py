@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import signal
@@ -65,9 +64,8 @@ def load_scenario_param(node: Node):
     if duration < 0.0:
         raise ConfigError('duration', f'must be > 0 (0 keeps the file value), got {duration}',
                           file='--ros-args')
-    if duration > 0.0:
-        scenario = dataclasses.replace(scenario, duration=duration)
-    return scenario
+    from ft_formation.core.engine import with_duration
+    return with_duration(scenario, duration if duration > 0.0 else None)
 
 
 def stamp_to_seconds(stamp) -> float:
