@@ -162,30 +162,52 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_fault(args) -> int:
-    """Publish one live fault command (what ``ros2 topic pub --once`` would do)."""
+    """
+    Send one live fault command and print the injector's answer.
+
+    Waits until the injector's subscription is matched (``--wait``), sends the command with
+    an ``id=`` word, resends it every half second until the answer carrying that id comes
+    (the injector applies an id once), prints the answer. Exit 0 accepted, 1 rejected, 2 no
+    injector or no answer within ``--timeout``.
+    """
+    import uuid
     import rclpy
     from ft_formation import schemas
     from ft_formation.ros.qos import message_class, qos_for
+    ident = uuid.uuid4().hex[:12]
+    text = f'{" ".join(args.command)} id={ident}'
+    answers = []
     rclpy.init()
     node = rclpy.create_node('ft_formation_fault_cli')
     try:
         pub = node.create_publisher(message_class('fault_command'),
                                     schemas.topic('fault_command'), qos_for('fault_command'))
+        node.create_subscription(
+            message_class('fault_response'), schemas.topic('fault_response'),
+            lambda msg: answers.append(msg.data) if msg.data.endswith(f'[id={ident}]')
+            else None, qos_for('fault_response'))
         deadline = time.monotonic() + args.wait
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
         if pub.get_subscription_count() == 0:
-            print('error: no fault_injector is listening on '
-                  f'{schemas.topic("fault_command")}', file=sys.stderr)
-            return 1
+            print(f'error: no fault_injector is listening on {schemas.topic("fault_command")} '
+                  f'(waited {args.wait:g} s)', file=sys.stderr)
+            return 2
         msg = message_class('fault_command')()
-        msg.data = ' '.join(args.command)
-        pub.publish(msg)
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        print(f'sent: {msg.data}')
-        return 0
+        msg.data = text
+        deadline, resend = time.monotonic() + args.timeout, 0.0
+        while not answers and time.monotonic() < deadline:
+            if time.monotonic() >= resend:
+                pub.publish(msg)
+                resend = time.monotonic() + 0.5
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if not answers:
+            print(f'error: the fault_injector did not answer within {args.timeout:g} s '
+                  f'(command {" ".join(args.command)!r})', file=sys.stderr)
+            return 2
+        answer = answers[0].rsplit(' [id=', 1)[0]
+        print(answer)
+        return 0 if answer.startswith('accepted') else 1
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -276,6 +298,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "type=loe value=0.5 start=now'")
     p.add_argument('command', nargs='+')
     p.add_argument('--wait', type=float, default=5.0, help='seconds to wait for the injector')
+    p.add_argument('--timeout', type=float, default=5.0,
+                   help='seconds to wait for its answer once it listens')
     p.set_defaults(func=cmd_fault)
     p = sub.add_parser('design', help="offline design named by the scenario's design.method "
                                       '(--list: the registered designs)')

@@ -11,5 +11,5 @@ qos:
   depth: 10
   why: "Latched with a short history, so 'ros2 topic echo' started after the command still shows the answer."
 fields:
-  data: {meaning: "'accepted: ...' or 'rejected: <reason>'", unit: none}
+  data: {meaning: "'accepted: ...' or 'rejected: <reason>', followed by ' [id=TOKEN]' when the command carried one", unit: none}
 validation: {}

@@ -203,22 +203,62 @@ def test_fault_injector_survives_accepted_and_rejected_commands_in_turn(ros_node
 
 
 def test_live_fault_command_from_the_cli(ros_node, tmp_path):
+    """
+    ``ft-formation fault`` prints the injector's answer: 0 accepted, 1 rejected, 2 none.
+
+    Issue 13, item 6: it used to print 'sent' for commands that never arrived.
+    """
     from std_msgs.msg import String
     from ft_formation.ros.qos import qos_for
     node, executor, env = ros_node
     states = []
     node.create_subscription(String, '/agent_3/fault_state',
                              lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
+    fault = resolve_executable('ft-formation') + ['fault']
+    proc = subprocess.run(fault + ['--wait', '1', 'agent=3', 'channel=2', 'type=bias',
+                                   'value=0.25'], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and 'no fault_injector' in proc.stderr, proc.stderr
     with ProcessGroup() as group:
         _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env, tmp_path)
         assert _spin_until(executor, lambda: bool(states), 20)
-        proc = subprocess.run(
-            resolve_executable('ft-formation') + ['fault', 'agent=3', 'channel=2', 'type=bias',
-                                                  'value=0.25', 'start=now'],
-            env=env, capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(fault + ['agent=3', 'channel=2', 'type=bias', 'value=0.25',
+                                       'start=now'], env=env, capture_output=True, text=True,
+                              timeout=60)
         assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.startswith('accepted: agent 3') and '[id=' not in proc.stdout
         assert _spin_until(executor, lambda: len(states) >= 2, 10)
         assert states[-1]['faults'][-1]['value'] == pytest.approx(0.25)
+        revision = states[-1]['revision']
+        proc = subprocess.run(fault + ['agent=3', 'channel=2', 'type=loe', 'value=7'],
+                              env=env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 1 and proc.stdout.startswith('rejected: '), proc.stdout
+        _spin_until(executor, lambda: False, 1.0)
+        assert states[-1]['revision'] == revision      # nothing applied
+
+
+def test_a_resent_command_id_is_applied_once(ros_node, tmp_path):
+    """The same ``id=`` twice: two identical answers, one change of the fault state."""
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    responses, states = [], []
+    node.create_subscription(String, '/fault_injector/response',
+                             lambda m: responses.append(m.data), qos_for('fault_response'))
+    node.create_subscription(String, '/agent_2/fault_state',
+                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
+    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    with ProcessGroup() as group:
+        _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env, tmp_path)
+        assert _spin_until(executor, lambda: states and cmd.get_subscription_count(), 20)
+        for _ in range(2):
+            cmd.publish(String(data='agent=2 channel=1 type=bias value=0.1 id=abc123'))
+        assert _spin_until(executor, lambda: len(responses) >= 2, 10), responses
+        _spin_until(executor, lambda: False, 0.5)
+        assert responses[0] == responses[1] and responses[0].endswith(' [id=abc123]')
+        assert responses[0].startswith('accepted: ')
+        assert states[-1]['revision'] == states[0]['revision'] + 1
+        assert len(states[-1]['faults']) == len(states[0]['faults']) + 1
 
 
 def test_agent_drops_and_counts_bad_physics_messages(ros_node, tmp_path):

@@ -12,12 +12,18 @@ commanded live on ``/fault_injector/command``, e.g.::
 
 A command that fails validation (:func:`ft_formation.core.faults.fault_from_spec`) is
 rejected with its reason on ``/fault_injector/response`` and the previous state is kept.
+
+A command may end with ``id=TOKEN`` (``ft-formation fault`` adds one): the response then
+ends with ``[id=TOKEN]``, so a sender can tell its own answer from the latched history,
+and a repeated id is answered again without being applied twice (a sender that resends
+because the first copy may have been lost during discovery is safe).
 Agents evaluate the specs at their own scenario time, so a scheduled fault starts at the
 same instant in every process and in the offline engine.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 import json
 
 from ft_formation import schemas
@@ -25,6 +31,18 @@ from ft_formation.core.faults import fault_from_spec, parse_command
 from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, RunClock
 from ft_formation.ros.qos import message_class, qos_for
 from rclpy.node import Node
+
+
+#: Answers kept per command id (for resent copies).
+ANSWERED_KEPT = 256
+
+
+def split_id(text: str) -> tuple[str, str | None]:
+    """Return ``(command, id)``: a last word ``id=TOKEN`` split off (None without one)."""
+    words = text.split()
+    if words and words[-1].startswith('id=') and len(words[-1]) > 3:
+        return ' '.join(words[:-1]), words[-1][3:]
+    return text, None
 
 
 class FaultInjector(Node):
@@ -47,6 +65,7 @@ class FaultInjector(Node):
             qos_for('fault_response'))
         self.create_subscription(message_class('fault_command'), schemas.topic('fault_command'),
                                  self._on_command, qos_for('fault_command'))
+        self._answered: OrderedDict[str, str] = OrderedDict()
         self.diagnostics = Diagnostics(self, 'fault_injector', lambda: {
             'accepted': sum(self.revision.values())})
         for i in self.specs:
@@ -72,15 +91,25 @@ class FaultInjector(Node):
             self.get_logger().info(text)
 
     def _on_command(self, msg) -> None:
+        command, ident = split_id(msg.data)
+        tag = f' [id={ident}]' if ident else ''
+        if ident in self._answered:
+            self._respond(self._answered[ident])       # a resent copy: answer, don't apply
+            return
         try:
-            agent, text = self.apply_command(msg.data)
+            agent, text = self.apply_command(command)
         except ValueError as err:
             self.diagnostics.drop('rejected', str(err))
-            self._respond(f'rejected: {" ".join(str(err).split())} (command {msg.data!r}; '
-                          'previous fault state kept)')
-            return
-        self._publish(agent)
-        self._respond(f'accepted: {text}')
+            answer = (f'rejected: {" ".join(str(err).split())} (command {command!r}; '
+                      f'previous fault state kept){tag}')
+        else:
+            self._publish(agent)
+            answer = f'accepted: {text}{tag}'
+        if ident:
+            self._answered[ident] = answer
+            while len(self._answered) > ANSWERED_KEPT:
+                self._answered.popitem(last=False)
+        self._respond(answer)
 
     def apply_command(self, text: str) -> tuple[int, str]:
         """Apply one command; return ``(agent, summary)`` or raise ValueError."""
