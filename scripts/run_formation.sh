@@ -9,11 +9,13 @@ set -euo pipefail
 usage() {
     cat <<'TXT'
 usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--start-delay S]
+                                [--no-live-faults]
 
   --scenario FILE   scenario file (default params/default.yaml)
   --duration S      run length in seconds (default: the scenario's)
   --out DIR         output directory (default runs/<scenario name>)
   --start-delay S   seconds between start-up and t = 0, for discovery (default 4)
+  --no-live-faults  the fault injector takes no live commands (only the scenario's faults)
 
 Environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
 TXT
@@ -24,12 +26,14 @@ scenario="$REPO/params/default.yaml"
 duration=""
 out=""
 start_delay=4
+live_faults=true
 while [ "$#" -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a file}; shift 2 ;;
         --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
         --out) out=${2:?--out needs a directory}; shift 2 ;;
         --start-delay) start_delay=${2:?--start-delay needs seconds}; shift 2 ;;
+        --no-live-faults) live_faults=false; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
     esac
@@ -85,7 +89,7 @@ start() {  # start LOGNAME EXE ARGS... : one process, logged, its pid kept
 
 echo "run $name: $n_agents agents, ${run_s} s, domain $ROS_DOMAIN_ID, output $out"
 start recorder recorder --ros-args "${common[@]}" -p "out_dir:=$out"
-start fault_injector fault_injector --ros-args "${common[@]}"
+start fault_injector fault_injector --ros-args "${common[@]}" -p live_commands:=$live_faults
 start reference reference --ros-args "${common[@]}"
 for i in $(seq 1 "$n_agents"); do
     start "agent_$i" agent --ros-args -r "__ns:=/agent_$i" -p "agent_id:=$i" "${common[@]}"

@@ -237,6 +237,34 @@ def test_live_fault_command_from_the_cli(ros_node, tmp_path):
         assert states[-1]['revision'] == revision      # nothing applied
 
 
+def test_live_commands_off_means_no_command_subscription(ros_node, tmp_path):
+    """``-p live_commands:=false``: nobody on the domain can change the faults (item 7)."""
+    from std_msgs.msg import String
+    from ft_formation.ros.qos import qos_for
+    node, executor, env = ros_node
+    responses, states = [], []
+    node.create_subscription(String, '/fault_injector/response',
+                             lambda m: responses.append(m.data), qos_for('fault_response'))
+    node.create_subscription(String, '/agent_2/fault_state',
+                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
+    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    with ProcessGroup() as group:
+        injector = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}', '-p',
+                                                    'live_commands:=false'], env, tmp_path)
+        assert _spin_until(executor, lambda: bool(states), 20)   # it is up and publishing
+        _spin_until(executor, lambda: False, 1.0)
+        assert cmd.get_subscription_count() == 0
+        cmd.publish(String(data='agent=2 channel=1 type=bias value=0.1'))
+        _spin_until(executor, lambda: False, 1.5)
+        assert responses == [] and len(states) == 1 and injector.poll() is None
+    with ProcessGroup() as group:
+        proc = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}', '-p',
+                                                'live_commands:=1'], env, tmp_path)
+        assert proc.wait(timeout=30) == 2
+        assert 'live_commands: must be true or false' in (tmp_path / 'fault_injector.log'
+                                                          ).read_text()
+
+
 def test_a_resent_command_id_is_applied_once(ros_node, tmp_path):
     """The same ``id=`` twice: two identical answers, one change of the fault state."""
     from std_msgs.msg import String

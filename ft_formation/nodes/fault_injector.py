@@ -13,6 +13,10 @@ commanded live on ``/fault_injector/command``, e.g.::
 A command that fails validation (:func:`ft_formation.core.faults.fault_from_spec`) is
 rejected with its reason on ``/fault_injector/response`` and the previous state is kept.
 
+``-p live_commands:=false`` (``scripts/run_formation.sh --no-live-faults``) creates no
+command subscription at all: such a run keeps exactly the scenario's faults, whoever else
+is on the DDS domain (``docs/topics.md``: isolating a run).
+
 A command may end with ``id=TOKEN`` (``ft-formation fault`` adds one): the response then
 ends with ``[id=TOKEN]``, so a sender can tell its own answer from the latched history,
 and a repeated id is answered again without being applied twice (a sender that resends
@@ -28,7 +32,8 @@ import json
 
 from ft_formation import schemas
 from ft_formation.core.faults import fault_from_spec, parse_command
-from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, RunClock
+from ft_formation.ros.common import (bool_param, Diagnostics, load_scenario_param, run_node,
+                                     RunClock)
 from ft_formation.ros.qos import message_class, qos_for
 from rclpy.node import Node
 
@@ -63,15 +68,19 @@ class FaultInjector(Node):
         self._response = self.create_publisher(
             message_class('fault_response'), schemas.topic('fault_response'),
             qos_for('fault_response'))
-        self.create_subscription(message_class('fault_command'), schemas.topic('fault_command'),
-                                 self._on_command, qos_for('fault_command'))
+        self.live_commands = bool_param(self, 'live_commands', True)
+        if self.live_commands:
+            self.create_subscription(message_class('fault_command'),
+                                     schemas.topic('fault_command'), self._on_command,
+                                     qos_for('fault_command'))
         self._answered: OrderedDict[str, str] = OrderedDict()
         self.diagnostics = Diagnostics(self, 'fault_injector', lambda: {
             'accepted': sum(self.revision.values())})
         for i in self.specs:
             self._publish(i)
         self.get_logger().info(
-            f'{sum(len(v) for v in self.specs.values())} scheduled faults published')
+            f'{sum(len(v) for v in self.specs.values())} scheduled faults published; live '
+            f'commands {"on" if self.live_commands else "off (-p live_commands:=false)"}')
 
     def _publish(self, agent: int) -> None:
         msg = self._string()

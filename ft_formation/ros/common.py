@@ -47,6 +47,15 @@ def int_param(node: Node, name: str, default: int) -> int:
     return _param(node, name, int(default), convert, 'an integer')
 
 
+def bool_param(node: Node, name: str, default: bool) -> bool:
+    """Return parameter ``name`` as a boolean (``-p x:=true`` / ``false``, not 0 or 1)."""
+    def convert(value):
+        if not isinstance(value, bool):
+            raise ValueError(value)
+        return value
+    return _param(node, name, bool(default), convert, 'true or false')
+
+
 def str_param(node: Node, name: str, default: str = '') -> str:
     """Return parameter ``name`` as a string."""
     return _param(node, name, str(default), str, 'a string')
