@@ -3,9 +3,10 @@
 import math
 import warnings
 
+from ft_formation.core.fault_commands import parse_command
 from ft_formation.core.faults import (
     ActuatorFaults, Bias, ChannelFault, FailureDistribution, fault_from_spec, FaultSpecError,
-    Float, LockInPlace, LossOfEffectiveness, parse_command)
+    Float, LockInPlace, LossOfEffectiveness)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

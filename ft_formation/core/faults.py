@@ -1,5 +1,5 @@
 """
-Actuator faults per channel, the failure-distribution model and fault commands.
+Actuator faults per channel and the failure-distribution model.
 
 An agent with ``q`` actuator channels applies ``u^F = F(u, t)`` channel by channel. The
 faults of one channel are applied in list order, each only on its window
@@ -13,16 +13,14 @@ faults of one channel are applied in list order, each only on its window
 * :class:`FailureDistribution`, seed 000, Eqs. (4)-(5): ``rho`` redrawn every
   ``redraw_period`` seconds from the serious/minor branches with a Bernoulli selector.
 
-User-facing agent and channel numbers are 1-based (:func:`fault_from_spec`,
-:func:`parse_command`, ``to_spec``); constructors and :class:`ActuatorFaults` take
-0-based indices.
+User-facing agent and channel numbers are 1-based (:func:`fault_from_spec`, ``to_spec``
+and the live commands of ``core/fault_commands.py``); constructors and
+:class:`ActuatorFaults` take 0-based indices.
 """
 
 from __future__ import annotations
 
 import math
-import re
-import shlex
 from typing import Mapping, Sequence
 import warnings
 
@@ -33,7 +31,7 @@ import numpy as np
 
 __all__ = [
     'ActuatorFaults', 'Bias', 'ChannelFault', 'FailureDistribution', 'FaultSpecError',
-    'Float', 'LockInPlace', 'LossOfEffectiveness', 'fault_from_spec', 'parse_command',
+    'Float', 'LockInPlace', 'LossOfEffectiveness', 'fault_from_spec',
 ]
 
 #: Domain tag of the failure-distribution streams in ``counter_uniforms``.
@@ -627,70 +625,3 @@ def fault_from_spec(spec: Mapping, q: int, seed: int = 0) -> tuple[int, int, Cha
     fault.agent = agent
     fault.channel = channel
     return agent, channel, fault
-
-
-_KEY_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
-_NONE_WORDS = ('none', 'null')
-
-
-def parse_command(text: str) -> dict:
-    """
-    Parse a fault command such as ``'agent=2 channel=1 type=loe value=0.5 start=12'``.
-
-    Tokens are ``key=value`` separated by blanks; shell-style quotes allow blanks inside
-    an expression (``value='0.5 + 0.1*sin(t)'``). ``agent`` and ``channel`` become int,
-    ``end=none``/``null`` becomes None, numeric values become float, anything else stays
-    a string (``type``, expressions). The result is meant for :func:`fault_from_spec`,
-    which validates it.
-
-    Parameters
-    ----------
-    text : str
-        The command.
-
-    Returns
-    -------
-    dict
-        Key to converted value.
-
-    Raises
-    ------
-    FaultSpecError
-        A ValueError naming the malformed token (no ``=``, empty or invalid key, empty
-        value, repeated key, non-integer agent/channel) or the unbalanced quote.
-
-    """
-    if not isinstance(text, str):
-        raise FaultSpecError('command', f'must be a string, got {type(text).__name__}')
-    try:
-        tokens = shlex.split(text)
-    except ValueError as exc:
-        raise FaultSpecError('command', f'{exc} in {text!r}') from None
-    if not tokens:
-        raise FaultSpecError('command', 'empty')
-    out: dict = {}
-    for token in tokens:
-        key, sep, raw = token.partition('=')
-        if not sep:
-            raise FaultSpecError(token, f'malformed token {token!r}: expected key=value')
-        if not _KEY_RE.match(key):
-            raise FaultSpecError(token, f'malformed token {token!r}: bad key {key!r}')
-        if raw == '':
-            raise FaultSpecError(token, f'malformed token {token!r}: empty value')
-        if key in out:
-            raise FaultSpecError(token, f'repeated key {key!r}')
-        if key in ('agent', 'channel'):
-            try:
-                out[key] = int(raw)
-            except ValueError:
-                raise FaultSpecError(token, f'{key} must be an integer, got {raw!r}') from None
-        elif key == 'end' and raw.lower() in _NONE_WORDS:
-            out[key] = None
-        elif key == 'type':
-            out[key] = raw
-        else:
-            try:
-                out[key] = float(raw)
-            except ValueError:
-                out[key] = raw
-    return out

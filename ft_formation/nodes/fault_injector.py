@@ -21,7 +21,8 @@ from __future__ import annotations
 import json
 
 from ft_formation import schemas
-from ft_formation.core.faults import fault_from_spec, parse_command
+from ft_formation.core.fault_commands import parse_command
+from ft_formation.core.faults import fault_from_spec
 from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, RunClock
 from ft_formation.ros.qos import message_class, qos_for
 from rclpy.node import Node
