@@ -21,13 +21,14 @@ enters through ``Gamma_xi = int_0^dt exp(A s) ds`` (exact for the held value; th
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
 
-__all__ = ['DELTA_A_SAMPLING', 'LinearPlant', 'as_matrix', 'expm_taylor', 'zoh_discretise']
+__all__ = ['DELTA_A_SAMPLING', 'LinearPlant', 'as_matrix', 'expm_taylor', 'positive_number',
+           'zoh_discretise']
 
 #: Where in the step ``[t_k, t_k + dt)`` a time-varying ``Delta A(t)`` is sampled.
 DELTA_A_SAMPLING = ('start', 'midpoint')
@@ -72,6 +73,17 @@ def as_matrix(value: ArrayLike, name: str, rows: int | None = None,
     if not np.all(np.isfinite(mat)):
         raise ValueError(f'{name} contains non-finite entries')
     return mat
+
+
+def positive_number(value: Any, name: str) -> float:
+    """Return ``value`` as a finite float > 0, or raise ValueError naming ``name``."""
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a number, got {value!r}') from None
+    if not np.isfinite(val) or val <= 0.0:
+        raise ValueError(f'{name} must be finite and > 0, got {val}')
+    return val
 
 
 def zoh_discretise(A: np.ndarray, inputs: list[np.ndarray], dt: float

@@ -81,8 +81,8 @@ from typing import Any, Mapping
 from ft_formation.core import fields
 from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.gains_file import read_seed004_gains
-from ft_formation.core.observer import positive_number, read_params, register_observer
-from ft_formation.core.plant import as_matrix, zoh_discretise
+from ft_formation.core.observer import read_params, register_observer
+from ft_formation.core.plant import as_matrix, positive_number, zoh_discretise
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
