@@ -254,12 +254,7 @@ class LinearPlant:
         self.B = as_matrix(B, 'B', rows=n)
         self.C = np.eye(n) if C is None else as_matrix(C, 'C', rows=n)
         self.Cy = np.eye(n) if Cy is None else as_matrix(Cy, 'Cy', cols=n)
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f'dt must be a number, got {dt!r}') from None
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise ValueError(f'dt must be finite and > 0, got {dt}')
+        dt = positive_number(dt, 'dt')
         self.dt = dt
         self.n = n
         self.q = self.B.shape[1]
