@@ -31,7 +31,8 @@ from collections import OrderedDict
 import json
 
 from ft_formation import schemas
-from ft_formation.core.faults import fault_from_spec, parse_command
+from ft_formation.core.fault_commands import parse_command
+from ft_formation.core.faults import fault_from_spec
 from ft_formation.ros.common import (bool_param, Diagnostics, load_scenario_param, run_node,
                                      RunClock)
 from ft_formation.ros.qos import message_class, qos_for

@@ -1,0 +1,155 @@
+"""
+Load and validate a scenario file: one experiment for the ROS run and the offline engine.
+
+A scenario (YAML, format documented key by key in ``params/README.md``) describes the
+agents and their model, the formation offsets ``h_i(t)`` and centre ``r(t)``, the
+communication graphs and their switching law, the link delay and loss, the actuator
+faults, the observer and the controller with its gains. :func:`load_scenario` parses it
+with a safe YAML loader, validates every key and returns a :class:`Scenario`.
+
+This module reads the top level (name, duration, rate, seed, design) and calls the
+section readers in a fixed order, the order in which problems are reported: ``agents``
+and ``formation`` (``team.py``), ``graphs`` and ``switching`` (``topology.py``),
+``links`` (``links.py``), ``faults`` (``faults.py``), then the method sections
+(``methods.py``).
+
+Every problem raises :class:`ft_formation.core.errors.ConfigError` whose ``str()`` is one
+line ``FILE: KEY: MESSAGE``. ``KEY`` is a dotted path into the file; list positions in
+it count from 1 like agents and modes (``agents.initial_states[3]`` is agent 3's row,
+``graphs.modes[2]`` is mode 2), following the 1-based user convention of CONTRACT.md.
+Unknown keys are errors everywhere, so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Mapping
+
+from ft_formation.core import fields
+from ft_formation.core.controllers.base import LoadContext
+from ft_formation.core.errors import ConfigError
+from ft_formation.core.scenario.faults import effectiveness_vertices, read_faults
+from ft_formation.core.scenario.links import read_links
+from ft_formation.core.scenario.methods import (read_allocator, read_controller,
+                                                read_interaction, read_observer)
+from ft_formation.core.scenario.model import Scenario
+from ft_formation.core.scenario.team import read_agents, read_disturbance, read_formation
+from ft_formation.core.scenario.topology import read_graphs, read_switching
+
+__all__ = ['CHECK_STEP', 'load_scenario', 'scenario_from_dict']
+
+#: Spacing (s) of the time grid on which formation feasibility, disturbance and fault
+#: expressions are checked at load time.
+CHECK_STEP = 0.1
+
+_TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
+             'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'allocator',
+             'design', 'interaction')
+
+
+def scenario_from_dict(data: Any, file: str | None = None) -> Scenario:
+    """
+    Validate an already-parsed scenario mapping and build the :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : mapping
+        The scenario as parsed from YAML.
+    file : str, optional
+        Name used in error messages and stored as ``Scenario.file``.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ConfigError
+        On the first problem found, with ``file`` and the dotted key.
+
+    """
+    try:
+        return _build(data, file)
+    except ConfigError as exc:
+        raise (exc.with_file(file) if file else exc) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """
+    Load, validate and build the scenario in the YAML file ``path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The scenario file (format: ``params/README.md``).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ConfigError
+        ``str(err)`` is ``'FILE: KEY: MESSAGE'`` on one line; malformed YAML has key
+        ``'<yaml>'`` and the line number in the message.
+
+    """
+    path = Path(path)
+    try:
+        data = fields.read_yaml(path)
+    except ConfigError as exc:
+        raise exc.with_file(str(path)) from None
+    return scenario_from_dict(data, str(path))
+
+
+def _build(data: Any, file: str | None) -> Scenario:
+    """Read the top level, then every section in the order its problems are reported."""
+    top = fields.mapping(data, '', _TOP_KEYS, ('duration', 'rate', 'agents', 'formation',
+                                               'graphs'))
+    default_name = Path(file).stem if file else 'scenario'
+    name = fields.string(top.get('name', default_name), 'name')
+    description = fields.string(top.get('description', ''), 'description')
+    duration = fields.real(top['duration'], 'duration', lo=0.0, lo_open=True)
+    rate = fields.real(top['rate'], 'rate', lo=0.0, lo_open=True)
+    dt = 1.0 / rate
+    seed = fields.integer(top.get('seed', 0), 'seed', lo=0)
+    run_grid = fields.time_grid(duration, dt)
+    n_agents, model, x0, dist_spec = read_agents(top['agents'], 'agents', run_grid)
+    unc_report = getattr(model, 'load_report', lambda grid: None)(run_grid)
+    design = top.get('design')
+    if design is None:
+        design = {}
+    if not isinstance(design, Mapping):
+        raise ConfigError('design', 'expected a mapping (parameters of ft-formation design), '
+                          f'got {fields.type_name(design)}')
+    check_grid = fields.time_grid(duration, CHECK_STEP)
+    disturbance = read_disturbance(dist_spec, 'agents.disturbance', n_agents, model.nw,
+                                   check_grid)
+    offsets, reference, tol = read_formation(top['formation'], 'formation', model, n_agents,
+                                             check_grid)
+    graphs = read_graphs(top['graphs'], 'graphs', n_agents)
+    law, initial_mode = read_switching(top.get('switching'), 'switching', len(graphs))
+    link = read_links(top.get('links'), 'links', duration, dt)
+    faults, built = read_faults(top.get('faults'), 'faults', n_agents, model.q, seed,
+                                check_grid)
+    base_dir = Path(file).parent if file else Path('.')
+    observer = read_observer(top.get('observer'), 'observer', model, dt, base_dir)
+    vertices = effectiveness_vertices(built, n_agents, model.q, check_grid)
+    controller = read_controller(top.get('controller'), 'controller', LoadContext(
+        model=model, n_agents=n_agents, graphs=graphs, observer=observer, vertices=vertices,
+        offsets=offsets, reference=reference, formation_tolerance=tol,
+        check_grid=check_grid, base_dir=base_dir))
+    allocator = read_allocator(top.get('allocator'), 'allocator', model)
+    interaction, interaction_rep = read_interaction(top.get('interaction'), 'interaction',
+                                                    n_agents, model.n, seed)
+    return Scenario(
+        name=name, file=str(file) if file else '', description=description,
+        duration=duration, rate=rate, dt=dt, seed=seed, n_agents=n_agents, model=model,
+        x0=x0, offsets=offsets, reference=reference, disturbance=disturbance,
+        graphs=graphs, switching=law, initial_mode=initial_mode, link=link, faults=faults,
+        observer=observer, controller=controller, allocator=allocator, raw=dict(data),
+        uncertainty_report=unc_report, design=copy.deepcopy(dict(design)),
+        interaction=interaction, interaction_report=interaction_rep)
