@@ -451,20 +451,6 @@ def test_max_age_below_delay(tmp_path):
     _fails(_write(tmp_path, data), 'links.max_age', 'must exceed the largest delay 0.4 s')
 
 
-def test_gains_file_round_trip(tmp_path):
-    """A gains file written by write_gains reads back the same matrices."""
-    from ft_formation.core.gains_file import read_gains, write_gains
-    k1 = [np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]])]
-    k2 = [np.array([[0.1, 0.2]]), np.array([[0.3, 0.4]])]
-    write_gains(tmp_path / 'g.yaml', k1, k2, 'demo', 'test', {'gamma': 1.5})
-    r1, r2, meta = read_gains(tmp_path / 'g.yaml')
-    assert all(np.array_equal(a, b) for a, b in zip(r1 + r2, k1 + k2))
-    assert meta['design']['gamma'] == 1.5
-    (tmp_path / 'bad.yaml').write_text('kind: something_else\n')
-    with pytest.raises(ValueError, match='not a gains file'):
-        read_gains(tmp_path / 'bad.yaml')
-
-
 # ------------------------------------------------------------------ Delta A, design, gains file
 EXAMPLE2 = PARAMS / 'seed000_example2.yaml'
 EXAMPLE3 = PARAMS / 'seed000_example3.yaml'
@@ -613,12 +599,13 @@ def test_design_passthrough(tmp_path):
 
 
 def _example1_gains(tmp_path, K1=None, K2=None, modes=1, name='g.yaml'):
-    from ft_formation.core.gains_file import write_gains
+    from ft_formation.core.gains_file import write_gains_file
     sc = load_scenario(EXAMPLE1)
-    k1 = [np.array(sc.controller.K1[0]) if K1 is None else np.array(K1)] * modes
-    k2 = [np.array(sc.controller.K2[0]) if K2 is None else np.array(K2)] * modes
-    write_gains(tmp_path / 'gains' / name, k1, k2, 'seed000_example1', 'test',
-                {'gamma': 12.5})
+    k1 = np.array(sc.controller.K1[0]) if K1 is None else np.array(K1)
+    k2 = np.array(sc.controller.K2[0]) if K2 is None else np.array(K2)
+    write_gains_file(tmp_path / 'gains' / name, 'delayed_consensus_tracker',
+                     modes=[{'K1': k1, 'K2': k2}] * modes, scenario='seed000_example1',
+                     method='test', meta={'gamma': 12.5})
     data = _data(EXAMPLE1)
     data['controller']['gains'] = {'file': f'gains/{name}'}
     return data
@@ -786,12 +773,12 @@ def test_seed004_unstable_gains_warn_but_load(tmp_path, quiet):
 
 def test_seed004_gains_files(tmp_path, quiet):
     """controller.gains.file and observer.file read seed 004 gains files (relative)."""
-    from ft_formation.core.gains_file import write_seed004_gains
+    from ft_formation.core.gains_file import write_gains_file
     printed = load_scenario(CASE2)
-    write_seed004_gains(tmp_path / 'g' / 'c2.yaml',
-                        {'Kx': printed.controller.Kx, 'Ld': printed.controller.Kc,
-                         'Xi': printed.controller.Xi, 'Kg': [[9.0, 9.0]]},
-                        {'theorem': '4.2', 'note': 'printed'})
+    write_gains_file(tmp_path / 'g' / 'c2.yaml', 'output_coupled_adaptive',
+                     gains={'Kx': printed.controller.Kx, 'Ld': printed.controller.Kc,
+                            'Xi': printed.controller.Xi, 'Kg': [[9.0, 9.0]]},
+                     meta={'theorem': '4.2', 'note': 'printed'})
     data = _case()
     data['controller']['gains'] = {'file': 'g/c2.yaml'}
     sc = load_scenario(_write(tmp_path, data))
@@ -802,8 +789,10 @@ def test_seed004_gains_files(tmp_path, quiet):
     from ft_formation.core.uio import make_uio
     m = printed.model
     obs = make_uio(m.A, m.B, m.Cy, printed.dt, design='placement')
-    write_seed004_gains(tmp_path / 'g' / 'uio.yaml',
-                        {'H': obs.matrices.H, 'J1': obs.matrices.J1}, {})
+    write_gains_file(tmp_path / 'g' / 'uio.yaml', 'uio',
+                     gains={'H': obs.matrices.H, 'J1': obs.matrices.J1})
+    write_gains_file(tmp_path / 'g' / 'h_only.yaml', 'output_coupled_constant',
+                     gains={'H': obs.matrices.H, 'J1': obs.matrices.J1})
     data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml'}
     sc = load_scenario(_write(tmp_path, data))
     assert sc.observer.params['design'] == 'given'
@@ -811,6 +800,8 @@ def test_seed004_gains_files(tmp_path, quiet):
     assert sc.observer.gains_file['file'] == str(tmp_path / 'g' / 'uio.yaml')
     # errors: one line naming the key
     data['controller'] = {'type': 'seed004_constant', 'gains': {'file': 'g/uio.yaml'}}
+    _fails(_write(tmp_path, data), 'controller.gains.file', "the gains are for 'uio'")
+    data['controller'] = {'type': 'seed004_constant', 'gains': {'file': 'g/h_only.yaml'}}
     _fails(_write(tmp_path, data), 'controller.gains.file', 'has no Kx')
     data = _case()
     data['controller']['gains'] = {'file': 'nowhere.yaml'}
@@ -831,26 +822,3 @@ def test_seed004_gains_files(tmp_path, quiet):
     _fails(_write(tmp_path, data), 'observer.design', "must be 'given'")
     data['observer'] = {'type': 'uio', 'file': 'g/uio.yaml', 'H': [[1.0]]}
     _fails(_write(tmp_path, data), 'observer.H', 'not both')
-
-
-def test_seed004_gains_file_format(tmp_path):
-    """write/read round trip; bad content is a ValueError naming the key."""
-    from ft_formation.core.gains_file import read_seed004_gains, write_seed004_gains
-    path = tmp_path / 'g.yaml'
-    write_seed004_gains(path, {'Kx': [[1.0, 2.0]], 'Xi': np.eye(2)}, {'who': 'test'})
-    gains, meta = read_seed004_gains(path)
-    assert set(gains) == {'Kx', 'Xi'} and np.array_equal(gains['Xi'], np.eye(2))
-    assert meta == {'who': 'test'}
-    assert yaml.safe_load(path.read_text())['format'] == 'ft_formation/seed004-gains-v1'
-    with pytest.raises(ValueError, match='^Q: unknown gain'):
-        write_seed004_gains(path, {'Q': [[1.0]]}, {})
-    for text, match in (('format: other\n', '^format'),
-                        ('format: ft_formation/seed004-gains-v1\nKx: [[1, .nan]]\n', '^Kx'),
-                        ('format: ft_formation/seed004-gains-v1\nKx: [[1], [1, 2]]\n', '^Kx'),
-                        ('format: ft_formation/seed004-gains-v1\nKx: [[1]]\nK: 1\n', '^K:'),
-                        ('format: ft_formation/seed004-gains-v1\nmeta: {}\n', '^no gains'),
-                        ('format: ft_formation/seed004-gains-v1\nKx: [[1]]\nmeta: 3\n',
-                         '^meta')):
-        path.write_text(text)
-        with pytest.raises(ValueError, match=match):
-            read_seed004_gains(path)

@@ -80,7 +80,7 @@ from typing import Any, Mapping
 
 from ft_formation.core import fields
 from ft_formation.core.errors import ConfigError, GainError
-from ft_formation.core.gains_file import read_seed004_gains
+from ft_formation.core.gains_file import read_gains_file
 from ft_formation.core.observer import positive_number, read_params, register_observer
 from ft_formation.core.plant import as_matrix, zoh_discretise
 import numpy as np
@@ -800,7 +800,9 @@ def read_section(section: Mapping, key: str, base_dir: Path) -> tuple[dict, dict
                           'observer.file')
     path = fields.resolve_path(section['file'], fkey, base_dir)
     try:
-        gains, meta = read_seed004_gains(path)
+        # Any kind: a controller's gains file also holds its UIO's H and J1.
+        found = read_gains_file(path)
+        gains, meta = found.gains, found.record
     except OSError as exc:
         raise ConfigError(fkey, f'cannot read gains file {path}: '
                           f'{exc.strerror or exc}') from None

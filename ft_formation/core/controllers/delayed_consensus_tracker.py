@@ -51,7 +51,7 @@ from ft_formation.core import fields
 from ft_formation.core.controllers.base import Controller, ControllerConfig
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.gains import check_gains, design_default_gains
-from ft_formation.core.gains_file import read_gains
+from ft_formation.core.gains_file import read_gains_file
 from ft_formation.core.plant import as_matrix
 from ft_formation.core.registry import Method, register
 import numpy as np
@@ -337,7 +337,9 @@ def _read_gains_file(spec: Mapping, key: str, model, s: int, base_dir) -> tuple:
     fkey = fields.join_key(key, 'file')
     path = fields.resolve_path(spec['file'], fkey, base_dir)
     try:
-        K1s, K2s, meta = read_gains(path)
+        found = read_gains_file(path, accept=(METHOD.name,))
+        K1s, K2s = found.per_mode('K1'), found.per_mode('K2')
+        meta = {'scenario': found.scenario, 'method': found.method, 'design': found.meta}
     except OSError as exc:
         raise ConfigError(fkey, f'cannot read gains file {path}: '
                           f'{exc.strerror or exc}') from None

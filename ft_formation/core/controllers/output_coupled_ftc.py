@@ -51,7 +51,7 @@ Scenario section (``controller``)::
     type: output_coupled_constant | output_coupled_adaptive | decentralised_ftc
     g: 1.0                         # constant law only, > 0
     tau: 1.0, d0: 1.0              # adaptive law only: one number or one per agent
-    gains: {Kx, Kg} | {Kx, Ld, Xi} | {Kx} | {file: PATH}   # PATH: a seed004-gains file
+    gains: {Kx, Kg} | {Kx, Ld, Xi} | {Kx} | {file: PATH}   # PATH: a gains file
 
 The laws need an observer that estimates the fault in the coordinates of its fault
 matrix ``F`` (observer trait ``fault_coordinates``, e.g. ``uio``), an undirected graph in
@@ -74,7 +74,7 @@ import warnings
 from ft_formation.core import fields
 from ft_formation.core.controllers.base import Controller, ControllerConfig
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.gains_file import read_seed004_gains
+from ft_formation.core.gains_file import read_gains_file
 from ft_formation.core.plant import as_matrix
 from ft_formation.core.registry import lookup, Method, register
 import numpy as np
@@ -410,10 +410,12 @@ class OutputCoupledConfig(ControllerConfig):
 
 
 def _gains_from_file(value: Any, key: str, base_dir, needed: tuple, name: str) -> tuple:
-    """Read the gains ``needed`` from a seed004-gains file; return (raw, gains_file)."""
+    """Read the gains ``needed`` from a gains file; return (raw, gains_file)."""
     path = fields.resolve_path(value, key, base_dir)
     try:
-        values, meta = read_seed004_gains(path)
+        # Any output-coupled kind: the baseline runs on the gains of the other two laws.
+        found = read_gains_file(path, accept=tuple(method.name for method in METHODS))
+        values, meta = found.gains, found.record
     except OSError as exc:
         raise ConfigError(key, f'cannot read gains file {path}: '
                           f'{exc.strerror or exc}') from None
