@@ -190,8 +190,11 @@ def cmd_design(args) -> int:
     """Run the offline design that the scenario's ``design.method`` names (the registry)."""
     from ft_formation.design import registry
     if args.list:
-        for method in registry.methods():
-            print(f'{method.name:<20} {method.summary} [{method.paper}]')
+        found = registry.methods()
+        width = max(len(method.name) for method in found)
+        for method in found:
+            former = f' (formerly {", ".join(method.aliases)})' if method.aliases else ''
+            print(f'{method.name:<{width}} {method.summary} [{method.paper}]{former}')
         return 0
     if not args.scenario:
         raise ConfigError('design', 'give a SCENARIO (or --list)')
