@@ -149,10 +149,10 @@ def test_bad_law_and_box():
 
 
 def test_modal_certificate_equals_the_full_one():
-    from ft_formation.core.gains_file import read_seed004_gains
+    from ft_formation.core.gains_file import read_gains_file
     from pathlib import Path
-    gains, _ = read_seed004_gains(Path(__file__).resolve().parents[1] / 'params' / 'gains'
-                                  / 'seed004_case1_verified.yaml')
+    gains = read_gains_file(Path(__file__).resolve().parents[1] / 'params' / 'gains'
+                            / 'seed004_case1_verified.yaml').gains
     pb = printed_cases.case1_problem()
     args = (pb, gains['Kx'], gains['Kg'], gains['H'], gains['J1'])
     modal = v.certify_closed_loop(*args, modal=True)

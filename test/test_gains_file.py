@@ -221,3 +221,21 @@ def test_writer_rejects_bad_input(tmp_path):
             write_gains_file(path, **kwargs)
     assert not path.exists()
 
+
+def test_old_design_method_names_in_gains_files_still_load(tmp_path):
+    """A version-1 file that records ``method: seed000_theorem3`` loads and resolves."""
+    import warnings
+    from ft_formation.design import registry
+    sc = load_scenario(EXAMPLE1)
+    _old_v1(tmp_path / 'g.yaml', [np.array(sc.controller.K1[0])],
+            [np.array(sc.controller.K2[0])], design={'gamma': 12.5})
+    data = yaml.safe_load(EXAMPLE1.read_text())
+    data['controller']['gains'] = {'file': 'g.yaml'}
+    (tmp_path / 'scn.yaml').write_text(yaml.safe_dump(data))
+    loaded = load_scenario(tmp_path / 'scn.yaml')
+    assert loaded.controller.gains_file['method'] == 'seed000_theorem3'
+    assert loaded.controller.gains_file['design'] == {'gamma': 12.5}
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', FutureWarning)
+        method = registry.lookup(loaded.controller.gains_file['method'])
+    assert method.name == 'delayed_consensus_hinf_uncertain_faults'

@@ -112,10 +112,47 @@ import numpy as np
 
 __all__ = ['DelayedConsensusProblem', 'DesignResult', 'design', 'recheck', 'lmi_matrices',
            'certify_gains', 'min_gamma', 'max_tau', 'remark5_fault', 'rate_rows',
-           'is_normal', 'channel_split', 'METHODS', 'DESIGN_KEYS']
+           'is_normal', 'channel_split', 'METHODS', 'THEOREM_METHODS', 'theorem_of',
+           'DESIGN_KEYS']
 
-#: ``design.method`` values and their theorem.
-METHODS = {'seed000_theorem1': 1, 'seed000_theorem2': 2, 'seed000_theorem3': 3}
+#: ``design.method`` of each theorem (seed 000): Theorem 1 for known switching rates (a
+#: Markov generator, or one mode), Theorem 2 for rates known by their bounds (sojourn-time
+#: dependent, the polytope of Eq. (28)), Theorem 3 for rate bounds and uncertain fault
+#: magnitudes (Remark 5, Lemma 5). The former names ``seed000_theorem1..3`` are aliases
+#: in the design registry (:func:`theorem_of` resolves both).
+THEOREM_METHODS = {1: 'delayed_consensus_hinf_known_rates',
+                   2: 'delayed_consensus_hinf_rate_bounds',
+                   3: 'delayed_consensus_hinf_uncertain_faults'}
+#: ``design.method`` -> its theorem.
+METHODS = {name: theorem for theorem, name in THEOREM_METHODS.items()}
+
+
+def theorem_of(method, file: str | None = None) -> int:
+    """
+    Return the theorem (1, 2 or 3) of a ``design.method``.
+
+    Parameters
+    ----------
+    method : str or None
+        A name of :data:`METHODS`, a former name (one deprecation line) or ``None`` (the
+        design registry's default, Theorem 1).
+    file : str, optional
+        The scenario file, for the error.
+
+    Raises
+    ------
+    ConfigError
+        ``design.method`` is no registered design, or a design of another kind.
+
+    """
+    from ft_formation.design.registry import lookup
+    name = lookup(method, file).name
+    if name not in METHODS:
+        raise ConfigError('design.method', f'{name} is not a delayed-consensus H-inf design; '
+                          f'expected one of {", ".join(METHODS)}', file)
+    return METHODS[name]
+
+
 #: Keys accepted under a scenario's ``design:`` mapping. ``H`` and
 #: ``common_lyapunov`` are additions to the key list of issue 3 (see
 #: :meth:`DelayedConsensusProblem.from_scenario`).
@@ -432,8 +469,8 @@ class DelayedConsensusProblem:
         """
         Build the problem from a scenario and its ``design:`` mapping.
 
-        Keys of ``scenario.design`` (all optional except ``tau_bar``): ``method``
-        (``seed000_theorem1|2|3``, stored in ``problem.notes`` as ``method=...``),
+        Keys of ``scenario.design`` (all optional except ``tau_bar``): ``method`` (one of
+        :data:`METHODS` or a former name, stored in ``problem.notes`` as ``method=...``),
         ``gamma``, ``c4`` (default 1), ``delta`` (list of up to 3, ``null`` = decision
         variable) or ``delta1..3``, ``tau_bar`` (> 0), ``mu_bar`` (``[0, 1)``; default
         the link delay's ``mu_bar``, 0 for constant or no delay), ``vertices`` (``K >=
@@ -482,10 +519,7 @@ class DelayedConsensusProblem:
         n, q = model.n, model.q
         if model.A.shape != (n, n):
             raise ConfigError('agents.model.A', 'must be square', file)
-        method = spec.get('method', 'seed000_theorem1')
-        if method not in METHODS:
-            raise ConfigError('design.method', f'unknown method {method!r}; expected one of '
-                              + ', '.join(METHODS), file)
+        theorem = theorem_of(spec.get('method'), file)
         if 'tau_bar' not in spec:
             raise ConfigError('design.tau_bar', 'missing required key (delay bound, s)', file)
         tau_bar = _num(spec['tau_bar'], 'design.tau_bar', file, lo=0.0, lo_open=True)
@@ -551,10 +585,10 @@ class DelayedConsensusProblem:
                 low, high = np.array(law.low), np.array(law.high)
             elif isinstance(law, switching.Markov):
                 low = np.array(law.generator)
-        theorem = METHODS[method]
         if theorem == 1 and high is not None and not np.allclose(low, high):
             raise ConfigError('design.method', 'Theorem 1 needs known rates (markov or one '
-                              'mode); these are bounds: use seed000_theorem2 or 3', file)
+                              f'mode); these are bounds: use {THEOREM_METHODS[2]} or '
+                              f'{THEOREM_METHODS[3]}', file)
         fault = remark5_fault(scenario.faults, scenario.n_agents, q)
         try:
             prob = cls(A=model.A, B=model.B, C=model.C, H=H, laplacians=laps, tau_bar=tau_bar,
@@ -564,7 +598,7 @@ class DelayedConsensusProblem:
                        solvers=_SOLVERS[solver])
         except ValueError as exc:
             raise ConfigError('design', str(exc), file) from None
-        prob.notes.append(f'method={method}')
+        prob.notes.append(f'method={THEOREM_METHODS[theorem]}')
         return prob
 
 

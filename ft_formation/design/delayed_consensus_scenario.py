@@ -1,12 +1,17 @@
 """
 Seed 000's delayed-consensus H-infinity design driven by a scenario file.
 
-What ``ft-formation design SCENARIO`` runs for ``design.method: seed000_theorem1`` (the
-default), ``seed000_theorem2`` and ``seed000_theorem3``: build the problem from the
-scenario (``DelayedConsensusProblem.from_scenario``), solve the theorem's LMIs, re-check
-them in numpy, print the gains and write them (``core/gains_file.py``, ``write_gains``).
-Command-line options: ``--theorem``, ``--min-gamma`` (one SDP), ``--max-tau``
-(bisection), ``--gamma``, ``--tau-bar``, ``--out``.
+What ``ft-formation design SCENARIO`` runs for the ``design.method`` values of
+:data:`~ft_formation.design.delayed_consensus_hinf.THEOREM_METHODS`:
+``delayed_consensus_hinf_known_rates`` (Theorem 1, the default),
+``delayed_consensus_hinf_rate_bounds`` (Theorem 2) and
+``delayed_consensus_hinf_uncertain_faults`` (Theorem 3); the former names
+``seed000_theorem1..3`` are aliases. Build the problem from the scenario
+(``DelayedConsensusProblem.from_scenario``), solve the theorem's LMIs, re-check them in
+numpy, print the gains and write them (``core/gains_file.py``, ``write_gains_file``, for
+the ``delayed_consensus_tracker`` controller). Command-line options: ``--theorem`` (1, 2,
+3: the method of that theorem), ``--min-gamma`` (one SDP), ``--max-tau`` (bisection),
+``--gamma``, ``--tau-bar``, ``--out``.
 
 References
 ----------
@@ -17,8 +22,9 @@ References
 
 from __future__ import annotations
 
+from ft_formation.core.controllers.delayed_consensus_tracker import METHOD as TRACKER
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.gains_file import write_gains
+from ft_formation.core.gains_file import write_gains_file
 from ft_formation.design import delayed_consensus_hinf as dc
 from ft_formation.design.from_scenario import gains_target
 from ft_formation.design.registry import register
@@ -52,7 +58,7 @@ def _print_result(res) -> None:
 
 def run(path: str, args) -> int:
     """
-    Design seed 000 gains for a scenario; print the re-check; write them when feasible.
+    Design delayed-consensus gains for a scenario; print the re-check; write if feasible.
 
     Parameters
     ----------
@@ -77,14 +83,16 @@ def run(path: str, args) -> int:
     spec = dict(scenario.design or {})
     overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
     if args.theorem:
-        overrides['method'] = f'seed000_theorem{args.theorem}'
+        overrides['method'] = dc.THEOREM_METHODS[args.theorem]
     problem = dc.DelayedConsensusProblem.from_scenario(scenario, overrides)
-    theorem = dc.METHODS[overrides.get('method') or spec.get('method', 'seed000_theorem1')]
+    theorem = dc.theorem_of(overrides.get('method') or spec.get('method'), path)
+    method = dc.THEOREM_METHODS[theorem]
     if problem.gamma is None and not args.min_gamma:
         raise ConfigError('design.gamma', 'missing required key (or use --min-gamma)', path)
-    print(f'design {scenario.name!r}: seed 000 Theorem {theorem}, N = {problem.n_agents}, '
-          f'n = {problem.n}, q = {problem.q}, s = {problem.n_modes}, '
-          f'tau_bar = {problem.tau_bar:g}, mu_bar = {problem.mu_bar:g}', flush=True)
+    print(f'design {scenario.name!r}: {method} (seed 000, Theorem {theorem}), '
+          f'N = {problem.n_agents}, n = {problem.n}, q = {problem.q}, '
+          f's = {problem.n_modes}, tau_bar = {problem.tau_bar:g}, '
+          f'mu_bar = {problem.mu_bar:g}', flush=True)
     if args.max_tau:
         tau, res = dc.max_tau(problem, theorem, lo=0.01, hi=max(4.0 * problem.tau_bar, 1.0),
                               tol=1e-2, progress=_say)
@@ -112,7 +120,9 @@ def run(path: str, args) -> int:
               'solver': res.report.solver, 'status': res.report.status,
               'time_s': round(res.report.time_s, 3),
               'margins': {c.name: float(c.margin) for c in res.checks}}
-    write_gains(out, res.K1s, res.K2s, scenario.name, f'seed000_theorem{theorem}', record)
+    write_gains_file(out, TRACKER.name, modes=[{'K1': k1, 'K2': k2}
+                                               for k1, k2 in zip(res.K1s, res.K2s)],
+                     scenario=scenario.name, method=method, meta=record)
     print(f'wrote {out}')
     return 0
 
@@ -120,6 +130,7 @@ def run(path: str, args) -> int:
 for _k, _what in ((1, 'known switching rates'),
                   (2, 'switching rates known by their bounds, Eq. (28)'),
                   (3, 'rate bounds and uncertain fault distribution, Remark 5 / Lemma 5')):
-    register(f'seed000_theorem{_k}',
+    register(dc.THEOREM_METHODS[_k],
              f'delayed-consensus H-inf formation gains K1, K2 per mode; {_what}',
-             f'Yu et al., Drones 2024 (seed 000), Theorem {_k}', run, 'seed 000', _OPTIONS)
+             f'Yu et al., Drones 2024 (seed 000), Theorem {_k}', run,
+             'delayed-consensus H-inf', _OPTIONS, aliases=(f'seed000_theorem{_k}',))

@@ -1,14 +1,25 @@
 """
-Seed 004 designs driven by a scenario file: what ``ft-formation design`` runs for them.
+Output-coupled FTC designs driven by a scenario file: what ``ft-formation design`` runs.
 
-A scenario whose ``design.method`` starts with ``seed004_`` is designed here:
+The ``design.method`` values designed here (former names, aliases for one release, in
+brackets):
 
-* ``seed004_theorem41``: the printed Theorem 4.1, LMI (15) with Eq. (20);
-* ``seed004_theorem42``: the printed Theorem 4.2, LMI (25);
-* ``seed004_corollary41``: the printed Corollary 4.1, LMI (31);
-* ``seed004_verified``: :mod:`ft_formation.design.output_coupled_ftc_verified` (the law follows
+* ``output_coupled_constant_lmi`` (``seed004_theorem41``): the constant-gain law by the
+  printed Theorem 4.1, LMI (15) with the equality relaxation (20);
+* ``output_coupled_adaptive_lmi`` (``seed004_theorem42``): the node-based adaptive law by
+  the printed Theorem 4.2, LMI (25), whose coupling block is weighted by every
+  eigenvalue of the Laplacian;
+* ``output_coupled_adaptive_lmi_lambda2`` (``seed004_corollary41``): the same law by the
+  printed Corollary 4.1, LMI (31), which bounds the coupling by the algebraic
+  connectivity ``lambda_2`` alone;
+* ``output_coupled_verified`` (``seed004_verified``):
+  :mod:`ft_formation.design.output_coupled_ftc_verified` (the law follows
   ``controller.type``: ``output_coupled_adaptive`` is the node-based law, else the constant
   one).
+
+The gains file it writes (``core/gains_file.py``) has the ``kind`` of the controller the
+gains are for (``output_coupled_constant`` or ``output_coupled_adaptive``) and also holds
+the UIO's ``H, J1``.
 
 The agent data come from the scenario (``agents.model``: ``A``, ``B``, ``Cy`` as the
 paper's ``C``; ``observer.F``, default ``B``; the graph of mode 1, which must be the only
@@ -27,19 +38,44 @@ from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as sv
 from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
                                                plain, positive)
-from ft_formation.design.registry import out_and_lines, register
+from ft_formation.design.registry import lookup, out_and_lines, register
 import numpy as np
 
-__all__ = ['METHODS', 'problem_from_scenario', 'run']
+__all__ = ['METHODS', 'method_of', 'problem_from_scenario', 'run']
 
 #: ``design.method`` -> formulation of
 #: :class:`~ft_formation.design.output_coupled_ftc_lmi.OutputCoupledProblem` (``None``: the
 #: verified design).
-METHODS = {'seed004_theorem41': 'thm41', 'seed004_theorem42': 'thm42',
-           'seed004_corollary41': 'cor41', 'seed004_verified': None}
+METHODS = {'output_coupled_constant_lmi': 'thm41', 'output_coupled_adaptive_lmi': 'thm42',
+           'output_coupled_adaptive_lmi_lambda2': 'cor41', 'output_coupled_verified': None}
+#: Law of the designed gains -> ``kind`` of the gains file (the controller they are for).
+_KIND = {'constant': 'output_coupled_constant', 'node': 'output_coupled_adaptive'}
 _KEYS = ('method', 'out', 'gamma', 'eps1', 'eps2', 'alpha', 'Cxc0', 'Cecx', 'Cecf',
          'decay', 'observer_decay', 'observer_gain_bound', 'coupling_gain_bound', 'd_box',
          'solve_if_proven')
+
+
+def method_of(spec: dict) -> str:
+    """
+    Return the name of the output-coupled design that ``design.method`` names.
+
+    Parameters
+    ----------
+    spec : dict
+        A scenario's ``design:`` mapping; ``method`` may be a former name (one deprecation
+        line).
+
+    Raises
+    ------
+    ConfigError
+        ``design.method`` is missing, unknown, or a design of another kind.
+
+    """
+    name = lookup(spec.get('method')).name
+    if name not in METHODS:
+        raise ConfigError('design.method', f'expected one of {", ".join(METHODS)}, got '
+                                           f'{spec.get("method")!r}')
+    return name
 
 
 def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
@@ -61,23 +97,20 @@ def problem_from_scenario(scenario, spec: dict) -> s4.OutputCoupledProblem:
     Raises
     ------
     ConfigError
-        Unknown keys, bad values, a switching graph, a non-seed-004 controller.
+        Unknown keys, bad values, a switching graph, a non-output-coupled controller.
 
     """
     unknown = sorted(set(spec) - set(_KEYS))
     if unknown:
         raise ConfigError(f'design.{unknown[0]}', f'unknown key; expected one of '
                                                   f'{", ".join(_KEYS)}')
-    method = spec.get('method')
-    if method not in METHODS:
-        raise ConfigError('design.method', f'expected one of {", ".join(METHODS)}, got '
-                                           f'{method!r}')
+    method = method_of(spec)
     ctrl = scenario.controller
     if getattr(ctrl, 'law', None) is None:
         raise ConfigError('controller.type', f'{method} designs an output-coupled FTC '
                                              f'controller, got {ctrl.kind!r}')
     if len(scenario.graphs) != 1:
-        raise ConfigError('graphs.modes', f'seed 004 designs need one fixed graph, got '
+        raise ConfigError('graphs.modes', f'{method} needs one fixed graph, got '
                                           f'{len(scenario.graphs)} modes')
     model = scenario.model
     n = model.n
@@ -112,7 +145,7 @@ def _fmt(mat) -> str:
 
 def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) -> int:
     """
-    Run the design of a seed 004 scenario; print what it did; write gains when certified.
+    Run an output-coupled FTC design; print what it did; write gains when certified.
 
     Parameters
     ----------
@@ -135,11 +168,11 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
         Bad input (the CLI turns it into exit code 2).
 
     """
-    from ft_formation.core.gains_file import write_seed004_gains
+    from ft_formation.core.gains_file import write_gains_file
 
     scenario, spec = load_for_design(path)
     pb = problem_from_scenario(scenario, spec)
-    method = spec['method']
+    method = method_of(spec)
     say(f'design {scenario.name!r}: {method}, N = {pb.N}, n = {pb.n}, m = {pb.m}, '
         f'p = {pb.p}, q = {pb.q}, lambda_2(L) = {pb.lambda2:.4g}')
     if METHODS[method] is not None:
@@ -156,13 +189,14 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
             say(f'  {check.name:<12} size {check.size:4d}  margin {check.margin: .4e}  '
                 f'{"ok" if check.ok else "FAIL"}')
         gains = {'Kx': res.Kx, 'H': res.H, 'J1': res.J1}
-        if METHODS[method] == 'thm41':
+        law = 'constant' if METHODS[method] == 'thm41' else 'node'
+        if law == 'constant':
             gains['Kg'] = res.Kg
         else:
             gains['Ld'] = res.Kg / pb.alpha
             # Xi_d = C^T+ Q_d0 B L_d (Theorem 4.2's recovery).
             gains['Xi'] = np.linalg.pinv(pb.C.T) @ res.values['Q0'] @ pb.B @ gains['Ld']
-        record = {'method': method, 'margins': {c.name: c.margin for c in res.checks}}
+        record = {'margins': {c.name: c.margin for c in res.checks}}
     else:
         law = 'node' if scenario.controller.law == 'adaptive' else 'constant'
         box = spec.get('d_box', [0.0, 2.0])
@@ -189,7 +223,7 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
         say(f'  eig(M) slowest {max(res.eig_M.real):.4g}; closed loop slowest '
             f'{cert.eig_max:.4g}')
         gains = res.gains()
-        record = {'method': method, 'law': law, 'gamma_certified': cert.gamma,
+        record = {'law': law, 'gamma_certified': cert.gamma,
                   'gamma_baseline': res.baseline.gamma,
                   'd_box': list(res.d_box) if res.d_box else None,
                   'cancellation_residual': (None if law == 'constant'
@@ -201,21 +235,25 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
     for key, mat in gains.items():
         say(f'  {key} = {_fmt(mat)}')
     target = gains_target(path, scenario.name, spec, out)
-    write_seed004_gains(target, {k: np.asarray(v) for k, v in gains.items()},
-                        {'scenario': scenario.name, **plain(record)})
+    write_gains_file(target, _KIND[law], gains={k: np.asarray(v) for k, v in gains.items()},
+                     scenario=scenario.name, method=method, meta=plain(record))
     say(f'wrote {target}')
     return 0
 
 
 _run_from_cli = out_and_lines(run)
 _PAPER = 'Liu, Jiang, Patton, Zhang, IEEE TCNS 2018 (seed 004)'
-register('seed004_theorem41', 'output-coupled constant-gain FTC and UIO by the printed LMI '
-         '(15) with the equality relaxation (20)', f'{_PAPER}, Theorem 4.1', _run_from_cli,
-         'seed 004')
-register('seed004_theorem42', 'node-based adaptive FTC by the printed LMI (25)',
-         f'{_PAPER}, Theorem 4.2', _run_from_cli, 'seed 004')
-register('seed004_corollary41', 'node-based adaptive FTC by the printed LMI (31)',
-         f'{_PAPER}, Corollary 4.1', _run_from_cli, 'seed 004')
-register('seed004_verified', 'full-P UIO, dual state feedback, neighbour gain and a '
-         'closed-loop certificate (our verified route)',
-         f'{_PAPER}, Sec. IV, re-derived', _run_from_cli, 'seed 004')
+# (name, former name = the paper's numbering, summary, where in the paper)
+for _name, _former, _summary, _where in (
+        ('output_coupled_constant_lmi', 'seed004_theorem41', 'output-coupled constant-gain '
+         'FTC and UIO by the printed LMI (15) with the equality relaxation (20)',
+         'Theorem 4.1'),
+        ('output_coupled_adaptive_lmi', 'seed004_theorem42', 'node-based adaptive FTC by the '
+         'printed LMI (25) (coupling weighted by each Laplacian eigenvalue)', 'Theorem 4.2'),
+        ('output_coupled_adaptive_lmi_lambda2', 'seed004_corollary41', 'node-based adaptive '
+         'FTC by the printed LMI (31) (coupling bounded by lambda_2)', 'Corollary 4.1'),
+        ('output_coupled_verified', 'seed004_verified', 'full-P UIO, dual state feedback, '
+         'neighbour gain and a closed-loop certificate (our verified route)',
+         'Sec. IV, re-derived')):
+    register(_name, _summary, f'{_PAPER}, {_where}', _run_from_cli, 'output-coupled FTC',
+             aliases=(_former,))

@@ -25,8 +25,9 @@ from ft_formation.core.errors import ConfigError
 __all__ = ['DesignMethod', 'register', 'lookup', 'methods', 'out_and_lines',
            'DEFAULT_METHOD']
 
-#: ``design.method`` of a scenario that names none (the historical default).
-DEFAULT_METHOD = 'seed000_theorem1'
+#: ``design.method`` of a scenario that names none (the historical default: seed 000,
+#: Theorem 1).
+DEFAULT_METHOD = 'delayed_consensus_hinf_known_rates'
 #: Modules whose import registers their designs.
 _MODULES = ('ft_formation.design.delayed_consensus_scenario',
             'ft_formation.design.output_coupled_ftc_scenario',

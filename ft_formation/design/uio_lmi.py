@@ -6,7 +6,7 @@ The unknown input observer itself (seed 004, Eqs. (3)-(11)) runs in
 run: :func:`design_paper` solves the LMI and certifies the recovered gains in numpy,
 :func:`structural_obstructions` names the structural cause when it is infeasible, and
 :func:`paper_lmi_value` evaluates the LMI at given values (the certificate).
-``ft-formation design`` writes the gains to a seed004-gains-v1 file
+``ft-formation design`` writes the gains to a gains file of kind ``uio``
 (:mod:`ft_formation.design.uio_lmi_scenario`), which a scenario's ``observer.file`` reads.
 
 References

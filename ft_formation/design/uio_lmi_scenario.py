@@ -4,7 +4,7 @@ The UIO's paper LMI driven by a scenario file: what ``ft-formation design`` runs
 A scenario with ``design.method: uio_lmi`` gets the gains ``H, J_1`` of its unknown input
 observer from the observer block of seed 004's LMI (15)
 (:func:`ft_formation.design.uio_lmi.design_paper`), certified in numpy, written to a
-seed004-gains-v1 file (``core/gains_file.py``) that the scenario's ``observer.file``
+gains file of kind ``uio`` (``core/gains_file.py``) that the scenario's ``observer.file``
 reads. The run-time core never solves this LMI.
 
 ``design:`` keys: ``method``, ``out`` (gains file, relative to the scenario), ``decay``
@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.gains_file import write_seed004_gains
+from ft_formation.core.gains_file import write_gains_file
 from ft_formation.core.uio import augment, UioDesignError
 from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
                                                plain, positive)
@@ -101,11 +101,11 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
         say(f'  {check.name:<28} size {check.size:4d}  margin {check.margin: .4e}  '
             f'{"ok" if check.ok else "FAIL"}')
     target = gains_target(path, scenario.name, spec, out)
-    record = {'scenario': scenario.name, 'method': METHOD, 'gamma': gamma, 'eps1': eps1,
-              'decay': decay, 'Ce': ce.tolist(), 'solver': rep.solve.solver,
-              'status': rep.solve.status,
+    record = {'gamma': gamma, 'eps1': eps1, 'decay': decay, 'Ce': ce.tolist(),
+              'solver': rep.solve.solver, 'status': rep.solve.status,
               'margins': {c.name: c.margin for c in rep.checks}}
-    write_seed004_gains(target, {'H': H, 'J1': J1}, plain(record))
+    write_gains_file(target, scenario.observer.kind, gains={'H': H, 'J1': J1},
+                     scenario=scenario.name, method=METHOD, meta=plain(record))
     say(f'wrote {target}')
     return 0
 
@@ -113,4 +113,4 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print) ->
 _run_from_cli = out_and_lines(run)
 register(METHOD, 'UIO gains H, J1 by the observer block of LMI (15), for observer.file',
          'Liu, Jiang, Patton, Zhang, IEEE TCNS 2018 (seed 004), Theorem 4.1', _run_from_cli,
-         'seed 004')
+         'unknown-input observer')

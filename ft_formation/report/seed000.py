@@ -383,7 +383,7 @@ def design_section(scenario, search: bool = False, progress=None) -> list[str]:
     """
     from ft_formation.design import delayed_consensus_hinf as lmi
     problem = lmi.DelayedConsensusProblem.from_scenario(scenario)
-    theorem = lmi.METHODS[scenario.design.get('method', 'seed000_theorem1')]
+    theorem = lmi.theorem_of(scenario.design.get('method'))
     rows = ['## LMI design (seed 000, Theorem %d)' % theorem, '',
             '| question | paper | ours |', '|---|---|---|']
     at = (f'gamma = {problem.gamma}, tau_bar = {problem.tau_bar}, mu_bar = {problem.mu_bar}, '
