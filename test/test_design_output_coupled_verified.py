@@ -153,8 +153,8 @@ def test_bad_law_and_box():
 
 
 def test_modal_certificate_equals_the_full_one():
-    from ft_formation.core.gains_file import read_seed004_gains
-    gains, _ = read_seed004_gains(LIU2018 / 'gains' / 'case1_verified.yaml')
+    from ft_formation.core.gains_file import read_gains_file
+    gains = read_gains_file(LIU2018 / 'gains' / 'case1_verified.yaml').gains
     pb = printed_cases.case1_problem()
     args = (pb, gains['Kx'], gains['Kg'], gains['H'], gains['J1'])
     modal = v.certify_closed_loop(*args, modal=True)

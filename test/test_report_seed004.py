@@ -90,7 +90,7 @@ def test_case1_report_files_exist(report1):
         assert (path.parent / name).stat().st_size > 5000
         assert f'![{name}]({name})' in text
     assert '## Claims of the paper against our numbers' in text
-    assert 'seed004_theorem41' in text and 'proven infeasible' in text
+    assert 'output_coupled_constant_lmi' in text and 'proven infeasible' in text
 
 
 def test_case1_fault_table_equals_an_independent_rmse(case1, report1):
@@ -220,7 +220,7 @@ def test_case2_claims_have_derived_verdicts(report2):
     assert len(rows) == 9                 # 3 tracking, 2 amplitude, 2 LMIs, 2 gamma
     for line in rows:
         assert re.search(r'\*\*(holds|partly|does not hold|not shown)', line), line
-    for method in ('seed004_theorem42', 'seed004_corollary41'):
+    for method in ('output_coupled_adaptive_lmi', 'output_coupled_adaptive_lmi_lambda2'):
         line = next(ln for ln in text.splitlines() if f'({method})' in ln)
         assert '**does not hold**' in line
 

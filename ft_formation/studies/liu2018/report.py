@@ -499,9 +499,9 @@ def printed_formulations(case: int) -> list:
     """Return ``[(design.method, OutputCoupledProblem)]`` of the printed theorems of a case."""
     from ft_formation.design import printed_cases
     if _check_case(case) == 1:
-        return [('seed004_theorem41', printed_cases.case1_printed())]
-    return [('seed004_theorem42', printed_cases.case2_printed('thm42')),
-            ('seed004_corollary41', printed_cases.case2_printed('cor41'))]
+        return [('output_coupled_constant_lmi', printed_cases.case1_printed())]
+    return [('output_coupled_adaptive_lmi', printed_cases.case2_printed('thm42')),
+            ('output_coupled_adaptive_lmi_lambda2', printed_cases.case2_printed('cor41'))]
 
 
 def _coupling_gain(scenario) -> np.ndarray:

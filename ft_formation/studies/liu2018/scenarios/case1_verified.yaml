@@ -8,7 +8,7 @@
 # those of case1_printed.yaml (its header lists every reading and choice).
 # What differs, all departures from the paper:
 # * The paper's design route is infeasible here (ft-formation design with
-#   method seed004_theorem41 says why: rank(C F) < q makes Omega_c3 of LMI (15) vanish,
+#   method output_coupled_constant_lmi says why: rank(C F) < q makes Omega_c3 of LMI (15) vanish,
 #   and Q_c0 B = B Q~ (Eq. (20)) needs N_B^T A N_B Hurwitz, which fails).
 # * Gains from `ft-formation design ft_formation/studies/liu2018/scenarios/case1_verified.yaml`
 #   (design/output_coupled_ftc_verified.py), four steps: (1) UIO H, J_1 with a FULL Lyapunov
@@ -96,7 +96,7 @@ controller:
 
 design:
   # ft-formation design ft_formation/studies/liu2018/scenarios/case1_verified.yaml (writes the file above).
-  method: seed004_verified
+  method: output_coupled_verified
   out: gains/case1_verified.yaml
   gamma: 0.1                      # gamma_c (5.1.5), only compared against
   Cxc0: [[1, 0, 1, 1, 0, 1]]      # 5.1.5

@@ -8,8 +8,8 @@
 # case2_printed.yaml (its header lists every reading and choice), except:
 # * The printed Theorem 4.2 (LMI (25)) and Corollary 4.1 (LMI (31)) are infeasible:
 #   their Young bounds leave I (x) He(Q_d0 A) alone, so A must be Hurwitz, and A has the
-#   rotor-angle integrator at 0 (ft-formation design with method seed004_theorem42 /
-#   seed004_corollary41 shows it).
+#   rotor-angle integrator at 0 (ft-formation design with method output_coupled_adaptive_lmi /
+#   output_coupled_adaptive_lmi_lambda2 shows it).
 # * The interaction bound of Assumption 2.2 is the provable Cauchy-Schwarz bound, not
 #   the printed L_a (x) C_a^T C_a (see interaction.bound).
 # * Gains from `ft-formation design ft_formation/studies/liu2018/scenarios/case2_verified.yaml`
@@ -100,7 +100,7 @@ controller:
 
 design:
   # ft-formation design ft_formation/studies/liu2018/scenarios/case2_verified.yaml (writes the file above).
-  method: seed004_verified
+  method: output_coupled_verified
   out: gains/case2_verified.yaml
   gamma: 0.1                      # gamma_d (5.2.6), only compared against
   alpha: 1.0                      # 5.2.6

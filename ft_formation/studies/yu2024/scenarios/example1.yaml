@@ -111,7 +111,7 @@ controller:
 # Example 1 is designed with Theorem 1 (LMIs (26)-(27), one fixed mode, no faults, E = 0).
 design:
   H: [[1, 0, 0, 0], [0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
-  method: seed000_theorem1
+  method: delayed_consensus_hinf_known_rates
   gamma: 12.5                     # H-infinity level (Example 1)
   c4: 0.84
   delta: [0.8]                    # delta_1 = 0.8 (the only delta of Theorem 1)

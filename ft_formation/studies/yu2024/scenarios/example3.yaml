@@ -231,7 +231,7 @@ controller:
 # Parameters of 'ft-formation design' (design/delayed_consensus_hinf.py), validated by that tool.
 design:
   H: [[1, 0, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 1, 0]]   # z_i = H (x_i - h_i - r), positions (notes Sec. 7)
-  method: seed000_theorem3
+  method: delayed_consensus_hinf_uncertain_faults
   gamma: 5.5                      # H-infinity level (Example 3)
   c4: 0.8
   delta: [0.1, 0.1, 0.1]          # delta_1 = delta_2 = delta_3 = 0.1

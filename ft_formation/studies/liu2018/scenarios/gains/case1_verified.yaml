@@ -94,8 +94,8 @@ J1:
   - -0.09568964784883531
   - -47.85136333655381
 meta:
-  scenario: seed004_case1_verified
-  method: seed004_verified
+  scenario: liu2018_case1_verified
+  method: output_coupled_verified
   law: constant
   gamma_certified: 0.7733220044955019
   gamma_baseline: 0.7612097342446744

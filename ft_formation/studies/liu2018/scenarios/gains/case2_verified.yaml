@@ -35,8 +35,8 @@ J1:
 - - 0.0650175215527211
   - 11.198738293225363
 meta:
-  scenario: seed004_case2_verified
-  method: seed004_verified
+  scenario: liu2018_case2_verified
+  method: output_coupled_verified
   law: node
   gamma_certified: 1.2359972761372753
   gamma_baseline: 0.8279221205380918
