@@ -467,9 +467,9 @@ def test_example2_and_3_load():
                                                   [-1, -1, 2, 0], [0, 0, -1, 1]]
     assert len(sc2.faults) == 8 and sc2.controller.gains_source == 'default_design'
     assert sc2.uncertainty_report is None and sc2.model.delta_A is None
-    assert sc2.design == {'method': 'delayed_consensus_hinf_uncertain_faults', 'gamma': 10.5, 'c4': 0.6,
-                          'delta': [0.25, 0.25, 0.25], 'tau_bar': 0.01, 'mu_bar': 0.0,
-                          'vertices': 2, 'H': [[1, 0, 0, 0], [0, 0, 1, 0]]}
+    assert sc2.design == {'method': 'delayed_consensus_hinf_uncertain_faults', 'gamma': 10.5,
+                          'c4': 0.6, 'delta': [0.25, 0.25, 0.25], 'tau_bar': 0.01,
+                          'mu_bar': 0.0, 'vertices': 2, 'H': [[1, 0, 0, 0], [0, 0, 1, 0]]}
     sc3 = load_scenario(EXAMPLE3)
     assert (sc3.n_agents, sc3.model.n, sc3.model.q) == (6, 6, 3)
     assert sc3.link.max_delay() == 1.2 and sc3.link.delay['mu_bar'] == 0.6
