@@ -1,8 +1,8 @@
 """Tests of seed 004's Theorem 4.1 design (ft_formation.design.output_coupled_ftc_lmi)."""
 
 from ft_formation.design import output_coupled_ftc_lmi as s4
-from ft_formation.design import printed_cases
 from ft_formation.design.certificate import certify
+from ft_formation.studies.liu2018 import cases as printed_cases
 import numpy as np
 import pytest
 

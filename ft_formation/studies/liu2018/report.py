@@ -497,7 +497,7 @@ def design_problem(verified):
 
 def printed_formulations(case: int) -> list:
     """Return ``[(design.method, OutputCoupledProblem)]`` of the printed theorems of a case."""
-    from ft_formation.design import printed_cases
+    from ft_formation.studies.liu2018 import cases as printed_cases
     if _check_case(case) == 1:
         return [('output_coupled_constant_lmi', printed_cases.case1_printed())]
     return [('output_coupled_adaptive_lmi', printed_cases.case2_printed('thm42')),

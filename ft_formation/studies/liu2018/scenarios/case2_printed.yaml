@@ -37,7 +37,7 @@
 #   estimation, Eq. (4)), so the interaction biases the estimates.
 # * Controller (5.2.7): printed K_x, Xi_d, L_d read as in the notes. tau_i = 1 and
 #   d_i(0) = 1 are our choices (not given). d_i is integrated by forward Euler once per
-#   control period (core/ftc.py).
+#   control period (core/controllers/output_coupled_ftc.py).
 # * Not given by the paper, our choices: initial states (rotor-angle deviations, below),
 #   rate 100 Hz, observer initial state = the true initial state, no delay, no loss.
 #   Duration 80 s as the paper's Figs. 9-11.

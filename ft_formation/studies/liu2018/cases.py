@@ -4,8 +4,8 @@ Printed data of seed 004's two simulation cases, as problems of the output-coupl
 Paper data, not a method: Liu, Jiang, Patton, Zhang, IEEE TCNS 2018, Sec. V (Case 1: three
 quadrotor attitude agents; Case 2: three-machine power system), as
 ``../shared/papers/notes_004.md`` Secs. 5.1-5.2 read the OCR-damaged print, plus the
-corrected and verified variants of this package. Kept in one module so that a study folder
-can take it over later.
+corrected and verified variants of this package. Study data: the design library
+(``ft_formation/design``) never imports it.
 
 References
 ----------

@@ -12,7 +12,7 @@ certificate grows with the number of agents N:
   line weights pattern, N = 3, 4: the certificate holds one LMI per vertex of the
   ``d_i`` box, ``2^N`` of them, each with the interaction block.
 
-Usage: ``python scripts/bench_design_seed004.py [--max-n1 9] [--max-n2 4]``.
+Usage: ``python scripts/bench_design_output_coupled.py [--max-n1 9] [--max-n2 4]``.
 """
 
 import argparse
@@ -20,7 +20,7 @@ import time
 
 from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as sv
-from ft_formation.design import printed_cases
+from ft_formation.studies.liu2018 import cases as printed_cases
 import numpy as np
 
 
