@@ -6,7 +6,7 @@
 # Departures from seed 000, Example 3 (the paper's "everything combined" case):
 # * planar (E-N) double integrators, n = 4, q = 2, instead of the paper's 3-D n = 6, q = 3
 #   (the ROS demo fleet is planar); no model uncertainty (Delta A = 0) and no
-#   disturbance here (seed000_example1.yaml has the disturbance);
+#   disturbance here (study yu2024, scenarios/example1.yaml, has the disturbance);
 # * hexagon radius 3 m (paper: 5 m), so the formation fits a small test area;
 # * reference r(t) of our own (paper: r = [t^2/60, t/30, t/5, 1/5, t/5, 1/5]);
 # * the three graphs are our design: the paper's Fig. 5 is not in the text (notes Sec. 7);

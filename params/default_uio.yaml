@@ -6,7 +6,7 @@
 # Departures from seed 000, Example 3 (the paper's "everything combined" case):
 # * planar (E-N) double integrators, n = 4, q = 2, instead of the paper's 3-D n = 6, q = 3
 #   (the ROS demo fleet is planar); no model uncertainty (Delta A = 0) and no
-#   disturbance here (seed000_example1.yaml has the disturbance);
+#   disturbance here (study yu2024, scenarios/example1.yaml, has the disturbance);
 # * hexagon radius 3 m (paper: 5 m), so the formation fits a small test area;
 # * reference r(t) of our own (paper: r = [t^2/60, t/30, t/5, 1/5, t/5, 1/5]);
 # * the three graphs are our design: the paper's Fig. 5 is not in the text (notes Sec. 7);
@@ -23,7 +23,7 @@
 # observer slot instead of the ESO, so that scripts/compare_observers.py can compare the two
 # on the same run. Only `name`, `description`, the `observer` section and the `design`
 # section (the offline design of the observer's gains, params/gains/default_uio_observer.yaml)
-# differ from default.yaml (the controller is still seed 000's; seed 004's FTC,
+# differ from default.yaml (controller delayed_consensus_tracker as there; seed 004's FTC,
 # Eqs. (12)-(31), is not used here).
 
 name: default_uio
@@ -156,7 +156,7 @@ controller:
 # decay 0, gives a slowest observer mode of about -0.56 1/s, too slow to follow the
 # loss-of-effectiveness faults, which move with u); gamma = gamma_c of Eq. (15); eps1 =
 # eps_1c is large because these agents have no interaction term (E = 0), see
-# design/uio_lmi.py design_paper.
+# ft_formation/design/uio_lmi.py, design_paper.
 design:
   method: uio_lmi
   out: gains/default_uio_observer.yaml
