@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from ft_formation.core.uio import augment, observer_matrices
+from ft_formation.core.uio_gains import augment, observer_matrices
 from ft_formation.design import output_coupled_ftc_lmi as s4
 from ft_formation.design import output_coupled_ftc_verified as v
 from ft_formation.studies.liu2018 import cases as printed_cases

@@ -46,6 +46,19 @@ def test_every_case_scenario_exists_and_loads():
                     assert studies.study_of_scenario(path)[0] is study
 
 
+def test_a_checkout_copy_of_a_study_scenario_is_the_study_s(tmp_path):
+    """The installed command sees the checkout's scenario as the installed study's."""
+    copy = tmp_path / 'checkout' / 'liu2018' / 'scenarios' / 'case1_verified.yaml'
+    copy.parent.mkdir(parents=True)
+    copy.write_text('')
+    study, case, variant = studies.study_of_scenario(copy)
+    assert (study.name, case, variant) == ('liu2018', 'case1', 'verified')
+    other = tmp_path / 'elsewhere' / 'case1_verified.yaml'
+    other.parent.mkdir()
+    other.write_text('')
+    assert studies.study_of_scenario(other) is None
+
+
 def test_the_library_never_imports_a_study():
     """Studies depend on the library, never the other way round."""
     for folder in ('core', 'design', 'nodes', 'ros', 'report'):

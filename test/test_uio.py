@@ -11,10 +11,9 @@ from ft_formation.core.errors import ConfigError, GainError
 from ft_formation.core.observer import make_observer, Observer, observer_kinds
 from ft_formation.core.plant import LinearPlant
 from ft_formation.core.scenario import scenario_from_dict
-from ft_formation.core.uio import (
-    augment, check_error_dynamics, design_placement, observer_matrices, UioDesignError,
-    UnknownInputObserver,
-)
+from ft_formation.core.uio import UnknownInputObserver
+from ft_formation.core.uio_gains import (augment, check_error_dynamics, design_placement,
+                                         observer_matrices, UioDesignError)
 from ft_formation.design.uio_lmi import design_paper, structural_obstructions
 import numpy as np
 import pytest

@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import cvxpy as cp
-from ft_formation.core.uio import augment, observer_matrices
+from ft_formation.core.uio_gains import augment, observer_matrices
 from ft_formation.design.certificate import certify, solve
 from ft_formation.design.lmi_blocks import CvxpyOps, NumpyOps, symmetric
 from ft_formation.design.uio_lmi import structural_obstructions

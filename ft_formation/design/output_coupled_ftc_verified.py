@@ -56,7 +56,7 @@ import itertools
 from typing import Any
 
 import cvxpy as cp
-from ft_formation.core.uio import augment, observer_matrices
+from ft_formation.core.uio_gains import augment, observer_matrices
 from ft_formation.design.certificate import certify, solve
 from ft_formation.design.lmi_blocks import CvxpyOps, NumpyOps, symmetric
 from ft_formation.design.output_coupled_ftc_lmi import OutputCoupledProblem

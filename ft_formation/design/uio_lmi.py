@@ -24,9 +24,9 @@ from typing import Any
 import cvxpy as cp
 from ft_formation.core.observer import positive_number
 from ft_formation.core.plant import as_matrix
-from ft_formation.core.uio import (AugmentedSystem, DesignReport, observer_matrices,
-                                   UioDesignError, UioMatrices,
-                                   unobservable_mode_obstructions)
+from ft_formation.core.uio_gains import (AugmentedSystem, DesignReport, observer_matrices,
+                                         UioDesignError, UioMatrices,
+                                         unobservable_mode_obstructions)
 from ft_formation.design.certificate import certify, solve
 import numpy as np
 from numpy.typing import ArrayLike
@@ -62,7 +62,7 @@ def structural_obstructions(aug: AugmentedSystem, decay: float = 0.0) -> list[di
       ``[0_n; v; 0; ...]`` is ``v^T Omega_c3 v + 2 decay v^T P_2 v >= 0`` for every
       ``X_5``, so the strict LMI (15) cannot hold. Evidence: ``||C F v||``.
     * ``'unobservable_mode'``: a mode of ``Abar`` no ``H, J_1`` can move
-      (:func:`ft_formation.core.uio.unobservable_mode_obstructions`, PBH test with
+      (:func:`ft_formation.core.uio_gains.unobservable_mode_obstructions`, PBH test with
       ``[Cbar Abar; Cbar]``; seed 004, Eq. (7)).
 
     Parameters

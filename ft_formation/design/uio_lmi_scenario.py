@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.gains_file import write_gains_file
-from ft_formation.core.uio import augment, UioDesignError
+from ft_formation.core.uio_gains import augment, UioDesignError
 from ft_formation.design.from_scenario import (design_matrix, gains_target, load_for_design,
                                                plain, positive)
 from ft_formation.design.registry import out_and_lines, register

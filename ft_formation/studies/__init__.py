@@ -136,11 +136,17 @@ class Study:
         return self.directory / 'scenarios' / files[variant or next(iter(files))]
 
     def case_of(self, scenario: Path) -> tuple[str, str] | None:
-        """Return ``(case, variant)`` of the scenario file (None: not this study's)."""
-        target = Path(scenario).resolve()
+        """
+        Return ``(case, variant)`` of the scenario file (None: not this study's).
+
+        The file is this study's when it is ``<study folder>/scenarios/<case file>`` of this
+        study: the checkout's copy or the installed one (``ft-formation`` runs the installed
+        package, whose study folder is not the checkout's).
+        """
+        parts = Path(scenario).resolve().parts[-3:]
         for case, files in self.cases.items():
             for variant, name in files.items():
-                if (self.directory / 'scenarios' / name).resolve() == target:
+                if parts == (self.directory.name, 'scenarios', name):
                     return case, variant
         return None
 

@@ -534,7 +534,7 @@ def common_mode_gain(pb, scenario, omegas=None) -> tuple:
     points from 1e-4 to 1e3 rad/s): a lower bound of the agent's H-inf norm, hence of
     the network's induced norm, the same with and without the neighbour term.
     """
-    from ft_formation.core.uio import augment, observer_matrices
+    from ft_formation.core.uio_gains import augment, observer_matrices
     H, J1 = observer_gains(scenario)
     aug = augment(pb.A, pb.B, pb.C, pb.F)
     obs = observer_matrices(aug, H, J1)
