@@ -11,7 +11,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE1 = REPO / 'ft_formation/studies/yu2024/scenarios/example1.yaml'
-#: The committed gains files (params/ and the studies'), all in the seed004-gains-v1 format.
+#: The committed gains files (params/ and the studies'), all in the version-2 format.
 COMMITTED = sorted([*(REPO / 'params' / 'gains').glob('*.yaml'),
                     *(REPO / 'ft_formation' / 'studies').glob('*/scenarios/gains/*.yaml')])
 
@@ -90,10 +90,12 @@ def test_reads_seed004_v1_as_before(tmp_path):
 
 @pytest.mark.parametrize('path', COMMITTED, ids=[p.name for p in COMMITTED])
 def test_committed_files_read(path):
-    """The committed files (old format, not rewritten) read, with their record."""
+    """The committed files are version 2 with the kind of what reads them, and read."""
     found = read_gains_file(path)
-    assert found.version == 'ft_formation/seed004-gains-v1' and found.gains
-    assert found.method == found.meta['method'] and found.record == found.meta
+    assert found.version == 'ft_formation/gains v2' and found.gains
+    assert found.kind in ('uio', 'output_coupled_constant', 'output_coupled_adaptive')
+    assert found.method and found.record == {**found.meta, 'scenario': found.scenario,
+                                             'method': found.method}
 
 
 # ------------------------------------------------------------------ version 2
@@ -125,7 +127,7 @@ def test_version_2_round_trip(tmp_path):
 
 @pytest.mark.parametrize('path', COMMITTED, ids=[p.name for p in COMMITTED])
 def test_version_2_from_committed_file_is_bit_for_bit(tmp_path, path):
-    """A committed (seed004-gains-v1) file rewritten as version 2 has the same numbers."""
+    """A committed file written again as version 2 has the same numbers."""
     old = read_gains_file(path)
     write_gains_file(tmp_path / 'v2.yaml', 'output_coupled_constant', gains=old.gains,
                      scenario=old.scenario, method=old.method, meta=old.meta)
