@@ -232,3 +232,14 @@ def test_run_times(ex1, ex2, ex3, ex3_nominal):
     print('\nwall times (s): ' + ', '.join(f'{k} {v:.2f}' for k, v in WALL.items()))
     assert set(WALL) >= {'example1', 'example2', 'example3', 'example3_without_delta_A'}
     assert sum(WALL.values()) < RUN_BUDGET
+
+
+def test_links_exist_for_possible_in_neighbours_only():
+    """An agent owns a link per agent that sends to it in some mode, no other."""
+    from ft_formation.core.agent import AgentCore
+    scenario = load_scenario(YU2024 / 'example3.yaml')
+    for i in range(scenario.n_agents):
+        agent = AgentCore(scenario, i)
+        union = {j for g in scenario.graphs for j, _ in g.in_neighbours(i)}
+        assert set(agent.links) == union == set(agent.possible_in_neighbours())
+        assert i not in union

@@ -107,6 +107,14 @@ def test_publishers_use_the_schema_topic_type_and_qos(tmp_path):
                         seen[name] = infos
                 time.sleep(0.2)
             assert set(seen) == set(checks), sorted(set(checks) - set(seen))
+            # Agent 1 subscribes to the outputs of its possible in-neighbours only.
+            from ft_formation.core.scenario import load_scenario
+            graphs = load_scenario(EXAMPLE1).graphs
+            sources = {j + 1 for g in graphs for j, _ in g.in_neighbours(0)}
+            assert sources and sources != {2, 3, 4}
+            counts = {j: node.count_subscribers(schemas.topic('agent_output', j))
+                      for j in (2, 3, 4)}
+            assert counts == {j: int(j in sources) for j in (2, 3, 4)}, (counts, sources)
             for name, infos in seen.items():
                 spec = schemas.load_schema(name)
                 for info in infos:

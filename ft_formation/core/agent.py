@@ -106,9 +106,10 @@ class AgentCore:
         self.disturbance = (scenario.disturbance[self.index]
                             if scenario.disturbance is not None else None)
         # The receiver owns the link model of every possible in-neighbour (DESIGN.md:
-        # delay measured from the sender's stamp, loss, hold-last).
+        # delay measured from the sender's stamp, loss, hold-last): the agents that send to
+        # it in some mode; no other agent's samples can ever be used.
         self.links = {j: scenario.link.make_link(j, self.index, scenario.seed)
-                      for j in range(scenario.n_agents) if j != self.index}
+                      for j in self.possible_in_neighbours()}
         # Own payload history by tick (the controller's payload): the neighbour
         # term pairs the neighbour's sample at stamp s with the own value at s.
         max_age = scenario.link.max_age or (scenario.link.max_delay() + 1.0)
@@ -133,6 +134,11 @@ class AgentCore:
             _, channel, fault = fault_from_spec(spec, self.q, seed=self.scenario.seed)
             faults.append((channel, fault))
         self.faults.replace(faults)
+
+    def possible_in_neighbours(self) -> list:
+        """Return the 0-based agents that are in-neighbours in at least one mode, sorted."""
+        return sorted({j for graph in self.scenario.graphs
+                       for j, _ in graph.in_neighbours(self.index)})
 
     def in_neighbours(self) -> list:
         """Return ``[(j, a_ij)]`` (0-based) of the mode in force."""

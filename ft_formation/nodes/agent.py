@@ -64,11 +64,13 @@ class AgentNode(Node):
         self._pub_tel = self.create_publisher(
             self._tel_type, schemas.topic('agent_telemetry', self.agent_id),
             qos_for('agent_telemetry'))
-        for j in range(1, self.scenario.n_agents + 1):
-            if j != self.agent_id:
-                self.create_subscription(
-                    self._out_type, schemas.topic('agent_output', j),
-                    lambda msg, j=j: self._on_output(j, msg), qos_for('agent_output'))
+        # Only the agents that send to this one in some mode (issue 12): with N agents on
+        # a sparse graph an agent no longer receives, deserialises and drops N - 1 streams.
+        self.sources = [j + 1 for j in self.core.possible_in_neighbours()]
+        for j in self.sources:
+            self.create_subscription(
+                self._out_type, schemas.topic('agent_output', j),
+                lambda msg, j=j: self._on_output(j, msg), qos_for('agent_output'))
         self._phys_type = message_class('physics_state')
         self._pub_phys = None
         if self.core.physics is not None:
@@ -87,7 +89,8 @@ class AgentNode(Node):
         self.create_timer(self.scenario.dt / 4.0, self._on_timer)
         self.get_logger().info(
             f'agent {self.agent_id}/{self.scenario.n_agents} of {self.scenario.name!r} ready: '
-            f'observer {self.scenario.observer.kind}, {len(self.scenario.graphs)} modes')
+            f'observer {self.scenario.observer.kind}, {len(self.scenario.graphs)} modes, '
+            f'in-neighbours {self.sources}')
 
     # --------------------------------------------------------------- inputs
     def _on_topology(self, data: dict) -> None:
