@@ -344,3 +344,49 @@ def _read_seed004_v1(doc: dict) -> GainsFile:
     meta = _meta(doc)
     return GainsFile(kind=None, gains=gains, meta=meta, scenario=meta.get('scenario'),
                      method=meta.get('method'), version=SEED004_FORMAT)
+
+
+def read_gains_at(value, key: str, base_dir, accept: Sequence[str] | None = None,
+                  needed: Sequence[str] = (), reader: str = '') -> tuple[GainsFile, Path]:
+    """
+    Read the gains file a scenario names at ``key`` (relative to ``base_dir``).
+
+    The one reader behind every ``...: {file: PATH}`` of a method's section: a missing or
+    unreadable file, a malformed one, a ``kind`` not in ``accept`` or a missing named
+    matrix in ``needed`` is a :class:`~ft_formation.core.errors.ConfigError` at ``key``.
+
+    Parameters
+    ----------
+    value : Any
+        The scenario's path value.
+    key : str
+        Its dotted key.
+    base_dir : path
+        The scenario's folder.
+    accept : sequence of str, optional
+        See :func:`read_gains_file`.
+    needed : sequence of str
+        Named matrices the reader needs (``gains``).
+    reader : str
+        Who needs them, for the message (``'output_coupled_constant'``).
+
+    Returns
+    -------
+    tuple
+        The file and its resolved path.
+
+    """
+    from ft_formation.core import fields
+    from ft_formation.core.errors import ConfigError
+    path = fields.resolve_path(value, key, base_dir)
+    try:
+        found = read_gains_file(path, accept=accept)
+    except OSError as exc:
+        raise ConfigError(key, f'cannot read gains file {path}: '
+                          f'{exc.strerror or exc}') from None
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(key, f'gains file {path}: {exc}') from None
+    for name in needed:
+        if name not in found.gains:
+            raise ConfigError(key, f'gains file {path} has no {name} (needed by {reader})')
+    return found, path

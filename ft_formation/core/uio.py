@@ -79,7 +79,7 @@ from typing import Mapping
 
 from ft_formation.core import fields
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.gains_file import read_gains_file
+from ft_formation.core.gains_file import read_gains_at
 from ft_formation.core.observer import read_params, register_observer
 from ft_formation.core.plant import as_matrix, positive_number, zoh_discretise
 from ft_formation.core.uio_gains import (augment, check_error_dynamics, design_placement,
@@ -351,22 +351,11 @@ def read_section(section: Mapping, key: str, base_dir: Path) -> tuple[dict, dict
     if params.get('design', 'given') != 'given':
         raise ConfigError(fields.join_key(key, 'design'), "must be 'given' (or absent) with "
                           'observer.file')
-    path = fields.resolve_path(section['file'], fkey, base_dir)
-    try:
-        # Any kind: a controller's gains file also holds its UIO's H and J1.
-        found = read_gains_file(path)
-        gains, meta = found.gains, found.record
-    except OSError as exc:
-        raise ConfigError(fkey, f'cannot read gains file {path}: '
-                          f'{exc.strerror or exc}') from None
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(fkey, f'gains file {path}: {exc}') from None
-    missing = [name for name in ('H', 'J1') if name not in gains]
-    if missing:
-        raise ConfigError(fkey, f'gains file {path} has no {missing[0]} (the UIO needs H '
-                          'and J1)')
-    params.update(design='given', H=gains['H'].tolist(), J1=gains['J1'].tolist())
-    return params, {'file': str(path), 'meta': meta}, fkey
+    # Any kind: a controller's gains file also holds its UIO's H and J1.
+    found, path = read_gains_at(section['file'], fkey, base_dir, needed=('H', 'J1'),
+                                reader='the UIO')
+    params.update(design='given', H=found.gains['H'].tolist(), J1=found.gains['J1'].tolist())
+    return params, {'file': str(path), 'meta': found.record}, fkey
 
 
 register_observer('uio', make_uio, read=read_section, traits={'fault_coordinates': True},

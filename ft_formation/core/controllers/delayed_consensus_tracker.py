@@ -51,13 +51,12 @@ from ft_formation.core import fields
 from ft_formation.core.controllers.base import Controller, ControllerConfig
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.gains import check_gains, design_default_gains
-from ft_formation.core.gains_file import read_gains_file
+from ft_formation.core.gains_file import read_gains_at
 from ft_formation.core.plant import as_matrix
 from ft_formation.core.registry import Method, register
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
-import yaml
 
 __all__ = ['DelayedConsensusTracker', 'FormationController', 'METHOD', 'TrackerConfig',
            'feasibility_residual', 'left_annihilator', 'left_inverse']
@@ -335,16 +334,12 @@ def _gain_list(value: Any, key: str, q: int, n: int, s: int) -> list[np.ndarray]
 def _read_gains_file(spec: Mapping, key: str, model, s: int, base_dir) -> tuple:
     """Read ``controller.gains: {file: PATH}`` (PATH relative to ``base_dir``)."""
     fkey = fields.join_key(key, 'file')
-    path = fields.resolve_path(spec['file'], fkey, base_dir)
+    found, path = read_gains_at(spec['file'], fkey, base_dir, accept=(METHOD.name,))
     try:
-        found = read_gains_file(path, accept=(METHOD.name,))
         K1s, K2s = found.per_mode('K1'), found.per_mode('K2')
-        meta = {'scenario': found.scenario, 'method': found.method, 'design': found.meta}
-    except OSError as exc:
-        raise ConfigError(fkey, f'cannot read gains file {path}: '
-                          f'{exc.strerror or exc}') from None
-    except (ValueError, TypeError, yaml.YAMLError) as exc:
+    except ValueError as exc:
         raise ConfigError(fkey, f'gains file {path}: {exc}') from None
+    meta = {'scenario': found.scenario, 'method': found.method, 'design': found.meta}
     if len(K1s) != s:
         raise ConfigError(fkey, f'gains file {path} has {len(K1s)} modes, the scenario has '
                           f'{s} graph modes')

@@ -74,7 +74,7 @@ import warnings
 from ft_formation.core import fields
 from ft_formation.core.controllers.base import Controller, ControllerConfig
 from ft_formation.core.errors import ConfigError
-from ft_formation.core.gains_file import read_gains_file
+from ft_formation.core.gains_file import read_gains_at
 from ft_formation.core.plant import as_matrix
 from ft_formation.core.registry import lookup, Method, register
 import numpy as np
@@ -411,20 +411,11 @@ class OutputCoupledConfig(ControllerConfig):
 
 def _gains_from_file(value: Any, key: str, base_dir, needed: tuple, name: str) -> tuple:
     """Read the gains ``needed`` from a gains file; return (raw, gains_file)."""
-    path = fields.resolve_path(value, key, base_dir)
-    try:
-        # Any output-coupled kind: the baseline runs on the gains of the other two laws.
-        found = read_gains_file(path, accept=tuple(method.name for method in METHODS))
-        values, meta = found.gains, found.record
-    except OSError as exc:
-        raise ConfigError(key, f'cannot read gains file {path}: '
-                          f'{exc.strerror or exc}') from None
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(key, f'gains file {path}: {exc}') from None
-    for gain in needed:
-        if gain not in values:
-            raise ConfigError(key, f'gains file {path} has no {gain} (needed by {name})')
-    return {gain: values[gain].tolist() for gain in needed}, {'file': str(path), 'meta': meta}
+    # Any output-coupled kind: the baseline runs on the gains of the other two laws.
+    found, path = read_gains_at(value, key, base_dir, accept=tuple(m.name for m in METHODS),
+                                needed=needed, reader=name)
+    return ({gain: found.gains[gain].tolist() for gain in needed},
+            {'file': str(path), 'meta': found.record})
 
 
 def _float_per_agent(value: Any, key: str, n_agents: int, *, positive: bool) -> tuple:
