@@ -138,16 +138,23 @@ def test_agent_drops_and_counts_bad_messages(ros_node, tmp_path):
         assert agent.poll() is None, 'the agent died on bad input'
 
 
-def test_fault_command_out_of_range_is_rejected_and_state_kept(ros_node, tmp_path):
+def _injector_probe(node):
+    """Subscribe to the injector's answers and agent 2's faults; return them and a publisher."""
     from std_msgs.msg import String
     from ft_formation.ros.qos import qos_for
-    node, executor, env = ros_node
     responses, states = [], []
     node.create_subscription(String, '/fault_injector/response',
                              lambda m: responses.append(m.data), qos_for('fault_response'))
     node.create_subscription(String, '/agent_2/fault_state',
                              lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
     cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    return responses, states, cmd
+
+
+def test_fault_command_out_of_range_is_rejected_and_state_kept(ros_node, tmp_path):
+    from std_msgs.msg import String
+    node, executor, env = ros_node
+    responses, states, cmd = _injector_probe(node)
     with ProcessGroup() as group:
         injector = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env,
                           tmp_path)
@@ -240,14 +247,8 @@ def test_live_fault_command_from_the_cli(ros_node, tmp_path):
 def test_live_commands_off_means_no_command_subscription(ros_node, tmp_path):
     """``-p live_commands:=false``: nobody on the domain can change the faults (item 7)."""
     from std_msgs.msg import String
-    from ft_formation.ros.qos import qos_for
     node, executor, env = ros_node
-    responses, states = [], []
-    node.create_subscription(String, '/fault_injector/response',
-                             lambda m: responses.append(m.data), qos_for('fault_response'))
-    node.create_subscription(String, '/agent_2/fault_state',
-                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
-    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    responses, states, cmd = _injector_probe(node)
     with ProcessGroup() as group:
         injector = _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}', '-p',
                                                     'live_commands:=false'], env, tmp_path)
@@ -268,14 +269,8 @@ def test_live_commands_off_means_no_command_subscription(ros_node, tmp_path):
 def test_a_resent_command_id_is_applied_once(ros_node, tmp_path):
     """The same ``id=`` twice: two identical answers, one change of the fault state."""
     from std_msgs.msg import String
-    from ft_formation.ros.qos import qos_for
     node, executor, env = ros_node
-    responses, states = [], []
-    node.create_subscription(String, '/fault_injector/response',
-                             lambda m: responses.append(m.data), qos_for('fault_response'))
-    node.create_subscription(String, '/agent_2/fault_state',
-                             lambda m: states.append(json.loads(m.data)), qos_for('fault_state'))
-    cmd = node.create_publisher(String, '/fault_injector/command', qos_for('fault_command'))
+    responses, states, cmd = _injector_probe(node)
     with ProcessGroup() as group:
         _start(group, 'fault_injector', ['-p', f'scenario:={EXAMPLE1}'], env, tmp_path)
         assert _spin_until(executor, lambda: states and cmd.get_subscription_count(), 20)
