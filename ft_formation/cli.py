@@ -21,15 +21,10 @@ def _load(path: str):
     return load_scenario(path)
 
 
-def _tau(scenario):
-    """Return the smallest artificial delay of a sample stamped s (u = 0 for random ones)."""
-    model = scenario.link.delay_model()
-    return lambda stamp: model.delay(stamp, 0.0)
-
-
 def cmd_simulate(args) -> int:
     """Run a scenario offline and write summary.json and formation.png."""
     from ft_formation.core.engine import simulate
+    from ft_formation.core.metrics import link_bounds
     from ft_formation.report.summary import format_headline, write_summary
     scenario = _load(args.scenario)
     out = Path(args.out or f'runs/{scenario.name}-offline')
@@ -44,7 +39,7 @@ def cmd_simulate(args) -> int:
     print(f'simulating {scenario.name!r} offline ({scenario.n_agents} agents, '
           f'{args.duration or scenario.duration} s)', flush=True)
     trace = simulate(scenario, duration=args.duration, progress=progress)
-    summary = write_summary(trace, out, tau=_tau(scenario),
+    summary = write_summary(trace, out, **link_bounds(scenario),
                             extra={'scenario': str(Path(args.scenario).resolve())})
     print(format_headline(summary))
     print(f'wrote {out}/summary.json and {out}/formation.png')
@@ -81,13 +76,14 @@ def cmd_show(args) -> int:
 def cmd_report(args) -> int:
     """Build summary.json and formation.png from a recorded bag."""
     from ft_formation.report.bag import trace_from_bag
+    from ft_formation.core.metrics import link_bounds
     from ft_formation.report.summary import format_headline, write_summary
     scenario = _load(args.scenario)
     n_ticks = int(round(scenario.duration / scenario.dt)) + 1
     trace = trace_from_bag(args.bag, scenario.name, range(1, scenario.n_agents + 1),
                            scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
     out = Path(args.out or Path(args.bag).parent)
-    summary = write_summary(trace, out, tau=_tau(scenario))
+    summary = write_summary(trace, out, **link_bounds(scenario))
     print(format_headline(summary))
     return 0
 

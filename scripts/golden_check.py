@@ -78,10 +78,8 @@ def summary_of(path: Path) -> dict:
     from ft_formation.core.engine import simulate
     from ft_formation.core.scenario import load_scenario
     scenario = load_scenario(path)
-    model = scenario.link.delay_model()
     trace = simulate(scenario)
-    summary = metrics.jsonable(metrics.summarize(
-        trace, tau=lambda stamp: model.delay(stamp, 0.0)))
+    summary = metrics.jsonable(metrics.summarize(trace, **metrics.link_bounds(scenario)))
     return flatten(summary)
 
 

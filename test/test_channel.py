@@ -415,3 +415,19 @@ def test_cost_per_sample():
             link.latest(0.02 * k)
     per_sample = (time.perf_counter() - t0) / 1500
     assert per_sample < 500e-6       # measured ~15 us; generous bound for slow CI
+
+
+def test_an_idle_link_keeps_carrying_samples():
+    """advance(): a link the topology does not use releases, and holds the newest sample."""
+    link = Link(0, 1, ConstantDelay(0.2), NoLoss(), max_age=None, seed=0)
+    for k in range(50):
+        link.offer(0.02 * k, k, np.array([float(k)]))
+        link.advance(0.02 * k)
+        s = link.stats
+        assert s.sent == s.dropped + s.delivered + s.discarded + link.pending
+    assert link.stats.delivered == 0
+    sample = link.latest(0.98)               # used again: x_j(t - tau), no older one
+    assert sample.stamp == pytest.approx(0.78) and link.stats.delivered == 1
+    assert link.stats.delays == [pytest.approx(0.2)]
+    s = link.stats
+    assert s.sent == s.dropped + s.delivered + s.discarded + link.pending

@@ -55,3 +55,30 @@ def test_a_longer_horizon_is_checked_like_the_file(tmp_path):
     assert with_duration(scenario, 25.0).duration == 25.0
     with pytest.raises(ConfigError, match='links.delay'):
         with_duration(scenario, 40.0)
+
+
+def test_a_reactivated_link_holds_a_fresh_sample():
+    """
+    Links carry samples in every mode (issue 13, item 1).
+
+    Without loss every sample in use is at most tau_bar + dt old, across mode switches;
+    the old link model held the last sample of an inactive link (up to max_age, 2 s).
+    With loss the only stale use left is holding after a loss, and the loss rate is the
+    scenario's p within its binomial band.
+    """
+    import math
+    from ft_formation.core import metrics
+    scenario = load_scenario(DEFAULT)
+    data = yaml.safe_load(DEFAULT.read_text())
+    data['links']['loss'] = {'type': 'none'}
+    lossless = scenario_from_dict(data, str(DEFAULT))
+    bounds = metrics.link_bounds(lossless)
+    head = metrics.summarize(simulate(lossless, duration=20.0), **bounds)['headline']
+    assert head['switches'] >= 10
+    assert head['stale_fraction'] == 0.0 and head['delay_ok'] is True
+    assert head['loss_rate'] == 0.0
+    summary = metrics.summarize(simulate(scenario, duration=20.0), **bounds)
+    head, links = summary['headline'], summary['links']
+    p = scenario.link.loss['p']
+    assert abs(links['loss_rate'] - p) < 4 * math.sqrt(p * (1 - p) / links['sent'])
+    assert 0.0 < head['stale_fraction'] < 2 * p and head['delay_ok'] is True

@@ -165,6 +165,31 @@ def test_link_delays_and_tau_check_detects_a_violation():
     assert metrics.link_statistics(trace)['delay_ok'] is None
 
 
+def test_delay_upper_bound_and_stale_use_are_checked():
+    """A first use later than tau_max + dt fails the check; holding a sample is stale use."""
+    trace = make_trace(n_agents=2, n_ticks=8, n=2, dt=0.1)
+    # delay 0.2 s, each sample held for two ticks: ages 0.2 and 0.3 = tau_max + dt
+    _with_link(trace, np.array([np.nan, np.nan, 0.0, 0.0, 0.2, 0.2, 0.4, 0.4]))
+    good = metrics.link_statistics(trace, tau=lambda s: 0.2, tau_max=0.2)
+    assert good['delay_ok'] is True and good['upper_margin_min'] == pytest.approx(0.1)
+    assert good['stale_fraction'] == 0.0
+    # The same samples against tau_max = 0.1: every first use is 0.2 - 0.1 - 0.1 = 0 late,
+    # every held tick (age 0.3 > 0.2) is stale.
+    tight = metrics.link_statistics(trace, tau=lambda s: 0.0, tau_max=0.1)
+    assert tight['delay_ok'] is True and tight['upper_margin_min'] == pytest.approx(0.0)
+    assert tight['stale_fraction'] == pytest.approx(0.5)
+    # A sample first used 0.4 s after its stamp with tau_max 0.2: the upper bound fails.
+    _with_link(trace, np.array([np.nan, np.nan, np.nan, np.nan, 0.0, 0.0, 0.4, 0.4]))
+    late = metrics.link_statistics(trace, tau=lambda s: 0.0, tau_max=0.2)
+    assert late['delay_ok'] is False and late['upper_margin_min'] == pytest.approx(-0.1)
+    # Each count one thing: loss from the loss model, supersession apart.
+    trace.links['1->2'] = {'sent': 100, 'delivered': 70, 'dropped': 10, 'expired': 5,
+                           'discarded': 20}
+    rates = metrics.link_statistics(trace)
+    assert (rates['loss_rate'], rates['superseded_fraction'], rates['expired_fraction']) == \
+        (pytest.approx(0.1), pytest.approx(0.2), pytest.approx(0.05))
+
+
 def test_topology_switches_and_time_per_mode():
     """Count switches and time per mode, from switches or from the mode array."""
     trace = make_trace(n_agents=1, n_ticks=101, n=2, dt=0.1)   # span 0..10 s (+1 tick)
@@ -175,6 +200,11 @@ def test_topology_switches_and_time_per_mode():
     assert out['time_per_mode']['1'] == pytest.approx(2.0 + 3.0)
     assert out['time_per_mode']['2'] == pytest.approx(3.0)
     assert out['time_per_mode']['3'] == pytest.approx(2.1)
+    # a switch announced for after the last tick did not happen in the run (ROS headline)
+    trace.switches = trace.switches + [(10.05, 2)]
+    assert metrics.topology_statistics(trace)['switches'] == 3
+    trace.switches = trace.switches[:-1] + [(10.0, 2)]
+    assert metrics.topology_statistics(trace)['switches'] == 4
     # without switches: the modes the agents used
     trace.switches = []
     trace.mode[:, 50:] = 2
@@ -194,11 +224,12 @@ def test_summarize_is_json_with_headline_and_nan_as_none():
     text = json.dumps(summary, allow_nan=False)
     again = json.loads(text)
     head = again['headline']
-    assert set(head) >= {'formation_rms', 'settling_time', 'fault_rms_max',
-                         'delivered_ratio', 'switches'}
+    assert set(head) >= {'formation_rms', 'settling_time', 'fault_rms_max', 'loss_rate',
+                         'superseded_fraction', 'expired_fraction', 'stale_fraction',
+                         'switches', 'delay_ok'}
     assert head['fault_rms_max'] is None         # no fault: NaN became None
     assert head['switches'] == 1
-    assert head['delivered_ratio'] == pytest.approx(0.8)
+    assert head['loss_rate'] == pytest.approx(0.2)      # dropped / sent
     assert head['formation_rms'] == pytest.approx(
         summary['formation_error']['full']['team'])
     assert again['formation_error']['position_index'] == [0]

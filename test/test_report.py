@@ -81,10 +81,10 @@ def test_write_summary_and_headline(tmp_path):
     assert loaded['topic_counts'] == {'/a': 3}
     head = loaded['headline']
     assert head['switches'] == 1
-    assert abs(head['delivered_ratio'] - 0.9) < 1e-12
+    assert abs(head['loss_rate'] - 0.1) < 1e-12          # dropped / sent
     assert head['fault_rms_max'] > 0
     text = format_headline(loaded)
-    assert 'planar' in text and 'settling time' in text and '90.0 %' in text
+    assert 'planar' in text and 'settling time' in text and 'loss 10.0 %' in text
     assert len(text.splitlines()) >= 4
 
 

@@ -123,6 +123,22 @@ def test_every_delivered_sample_was_delayed_at_least_tau(ros_trace, scenario):
     assert checked > 1000
 
 
+def test_delivered_delays_keep_the_upper_bound_too(ros_run, scenario):
+    """
+    First use at most tau_bar + dt after the stamp (one more period for DDS transport).
+
+    The in-use age passes tau_bar + dt only by holding the last sample after a loss:
+    links carry samples in every mode, so a re-activated link is fresh (issue 13, item 1).
+    """
+    import json
+    out, _ = ros_run
+    links = json.loads((out / 'summary.json').read_text())['links']
+    assert links['upper_margin_min'] >= -scenario.dt - 1e-6, links['upper_margin_min']
+    assert links['margin_min'] >= -1e-6
+    p = scenario.link.loss['p']
+    assert 0.0 <= links['stale_fraction'] <= 2 * p, links['stale_fraction']
+
+
 def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
     """
     Parity: per-agent RMS formation error within 10 % + 0.02 of the offline run.

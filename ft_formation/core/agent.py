@@ -146,14 +146,15 @@ class AgentCore:
 
     def receive(self, sender: int, stamp: float, seq: int, payload) -> bool:
         """
-        Offer a neighbour sample to its link; False if the link is not active now.
+        Offer a neighbour sample to its link; False if ``sender`` never sends to this agent.
 
-        Links follow the topology: a sample from an agent that is not an in-neighbour in
-        the current mode is not transmitted (and not counted).
+        A link carries samples in every mode, whether or not the topology in force uses it
+        (issue 13, item 1): the topology decides which neighbours the control law uses,
+        and a link that becomes active again holds ``x_j(t - tau)`` at once, as in seed
+        000's model (every neighbour value in use is ``x_j(t - tau(t))``, ``tau <=
+        tau_bar``), instead of the last sample it got before it went inactive.
         """
         if sender == self.index or sender not in self.links:
-            return False
-        if self.graph.adjacency[self.index, sender] <= 0.0:
             return False
         self.links[sender].offer(float(stamp), int(seq), np.asarray(payload, dtype=float))
         return True
@@ -184,7 +185,13 @@ class AgentCore:
         payload = self.controller.payload(inp)
         self._history[k % self._history_len] = payload
         consensus, used = [], {}
-        for j, a_ij in self.in_neighbours():
+        active = self.in_neighbours()
+        if len(active) < len(self.links):
+            # Links the topology leaves unused now still carry their samples (receive).
+            idle = set(self.links) - {j for j, _ in active}
+            for j in idle:
+                self.links[j].advance(t)
+        for j, a_ij in active:
             sample = self.links[j].latest(t)
             if sample is None:
                 continue

@@ -512,8 +512,34 @@ class Link:
     # -- public API
     @property
     def pending(self) -> int:
-        """Return the number of stored samples waiting for release."""
-        return len(self._pending)
+        """Return the samples not accounted for yet: unreleased, or released but unused."""
+        held = int(self._current is not None and not self._current_used
+                   and not self._current_expired)
+        return len(self._pending) + held
+
+    def advance(self, now: float) -> None:
+        """
+        Release what is due at ``now`` without using it (a link the topology leaves unused).
+
+        The newest released sample becomes the one :meth:`latest` returns first when the
+        link is used again; the others, and a released sample that was never used, count
+        as discarded (superseded). Nothing counts as delivered.
+        """
+        now = float(now)
+        pending = self._pending
+        n = 0
+        while n < len(pending) and pending[n].release <= now:
+            n += 1
+        if not n:
+            return
+        if self._current is not None and not self._current_used and not self._current_expired:
+            self.stats.discarded += 1
+        self.stats.discarded += n - 1
+        self._current = pending[n - 1]
+        self._current_used = False
+        self._current_expired = False
+        del pending[:n]
+        del self._keys[:n]
 
     def offer(self, stamp: float, seq: int, payload: np.ndarray) -> bool:
         """
@@ -595,6 +621,9 @@ class Link:
             n += 1
         if n:
             self.stats.discarded += n - 1      # superseded before anyone looked
+            if (self._current is not None and not self._current_used
+                    and not self._current_expired):
+                self.stats.discarded += 1      # released by advance(), never used
             self._current = pending[n - 1]
             self._current_used = False
             self._current_expired = False

@@ -343,7 +343,8 @@ def _first_use_ticks(stamps: np.ndarray) -> np.ndarray:
     return np.flatnonzero(new)
 
 
-def link_delays(trace, tau: Callable[[float], float] | None = None) -> dict:
+def link_delays(trace, tau: Callable[[float], float] | None = None,
+                tau_max: float | None = None) -> dict:
     """
     Return the delivered delay of every link from the trace's ``used_stamp``.
 
@@ -360,13 +361,20 @@ def link_delays(trace, tau: Callable[[float], float] | None = None) -> dict:
     tau : callable, optional
         ``tau(stamp) -> float``, the artificial delay the link model must apply to a sample
         of that stamp. When given, ``margin_min`` is the smallest ``delay - tau(stamp)``
-        over the delivered samples and ``delay_ok`` whether it is ``>= -1e-9``.
+        over the delivered samples (lower bound).
+    tau_max : float, optional
+        The delay bound ``tau_bar``: a sample is first used at the first tick at or after
+        its release, so its delay is at most ``tau_max + dt``; ``upper_margin_min`` is the
+        smallest ``tau_max + dt - delay``. The age of the sample in use at a tick may
+        exceed it only by holding the last sample after a loss (the paper has no loss):
+        ``stale_fraction`` is the share of in-use ticks with an age above ``tau_max + dt``.
+        ``delay_ok`` says whether both margins are ``>= -1e-9`` (those given).
 
     Returns
     -------
     dict
         ``'j->i'`` (1-based ids) to ``{samples, delay_mean, delay_min, delay_max,
-        age_mean, margin_min, delay_ok}``.
+        age_mean, age_max, margin_min, upper_margin_min, stale_fraction, delay_ok}``.
 
     """
     t = np.asarray(trace.t, dtype=float)
@@ -378,20 +386,32 @@ def link_delays(trace, tau: Callable[[float], float] | None = None) -> dict:
             age = t - stamps
             ticks = _first_use_ticks(stamps)
             delays = age[ticks]
+            in_use = age[np.isfinite(age)]
             entry = {
                 'samples': int(ticks.size),
                 'delay_mean': float(np.mean(delays)) if delays.size else math.nan,
                 'delay_min': float(np.min(delays)) if delays.size else math.nan,
                 'delay_max': float(np.max(delays)) if delays.size else math.nan,
                 'age_mean': _finite_mean(age),
+                'age_max': float(np.max(in_use)) if in_use.size else math.nan,
                 'margin_min': math.nan,
+                'upper_margin_min': math.nan,
+                'stale_fraction': math.nan,
                 'delay_ok': None,
             }
+            checks = []
             if tau is not None and delays.size:
                 margins = np.array([d - float(tau(float(s)))
                                     for d, s in zip(delays, stamps[ticks])])
                 entry['margin_min'] = float(np.min(margins))
-                entry['delay_ok'] = bool(entry['margin_min'] >= -DELAY_TOL)
+                checks.append(entry['margin_min'])
+            if tau_max is not None and delays.size:
+                bound = float(tau_max) + float(trace.dt)
+                entry['upper_margin_min'] = float(np.min(bound - delays))
+                entry['stale_fraction'] = float(np.mean(in_use > bound + DELAY_TOL))
+                checks.append(entry['upper_margin_min'])
+            if checks:
+                entry['delay_ok'] = bool(min(checks) >= -DELAY_TOL)
             out[f'{int(sender)}->{int(receiver)}'] = entry
     return out
 
@@ -412,57 +432,92 @@ def _link_order(key: str) -> tuple:
         return (1, key, '')
 
 
-def link_statistics(trace, tau: Callable[[float], float] | None = None) -> dict:
+def link_statistics(trace, tau: Callable[[float], float] | None = None,
+                    tau_max: float | None = None) -> dict:
     """
     Return per-link message counts (from ``trace.links``) and delivered delays.
+
+    Each count means one thing (issue 13, item 3): of the samples ``sent`` on a link,
+    ``dropped`` were lost by the loss model (``loss_rate = dropped / sent``, comparable
+    with the scenario's loss probability), ``discarded`` were superseded by a newer one
+    before any use (``superseded_fraction``), ``expired`` became older than ``max_age``
+    while in use (``expired_fraction``), ``delivered`` were used. Links carry samples in
+    every mode, so ``sent`` does not depend on which links the topology uses.
 
     Parameters
     ----------
     trace : Trace
         The run.
-    tau : callable, optional
+    tau, tau_max : callable, float, optional
         See :func:`link_delays`.
 
     Returns
     -------
     dict
-        ``per_link``: ``'j->i'`` to ``{sent, delivered, dropped, expired,
-        delivered_ratio}`` (counts None when ``trace.links`` lacks the link) merged with
-        :func:`link_delays`; ``sent``, ``delivered``, ``dropped``, ``expired`` totals;
-        ``delivered_ratio`` (delivered / sent over all links, NaN if nothing was sent);
-        ``margin_min`` (worst over links) and ``delay_ok`` (None without ``tau``).
+        ``per_link``: ``'j->i'`` to ``{sent, delivered, dropped, expired, discarded,
+        loss_rate, superseded_fraction, expired_fraction, delivered_ratio}`` (counts None
+        when ``trace.links`` lacks the link) merged with :func:`link_delays`; the totals
+        and rates over all links; ``stale_fraction`` (in-use ticks over all links);
+        ``margin_min``, ``upper_margin_min`` (worst over links) and ``delay_ok`` (None
+        without ``tau`` and ``tau_max``).
 
     """
-    delays = link_delays(trace, tau)
+    delays = link_delays(trace, tau, tau_max)
     per_link = {}
-    totals = {'sent': 0, 'delivered': 0, 'dropped': 0, 'expired': 0}
+    names = ('sent', 'delivered', 'dropped', 'expired', 'discarded')
+    totals = dict.fromkeys(names, 0)
+    empty = {'samples': 0, 'delay_mean': math.nan, 'delay_min': math.nan,
+             'delay_max': math.nan, 'age_mean': math.nan, 'age_max': math.nan,
+             'margin_min': math.nan, 'upper_margin_min': math.nan,
+             'stale_fraction': math.nan, 'delay_ok': None}
     for key in sorted(set(trace.links) | set(delays), key=_link_order):
         stats = trace.links.get(key) or {}
         entry = {}
-        for name in totals:
+        for name in names:
             value = stats.get(name)
             entry[name] = None if value is None else int(value)
             if value is not None:
                 totals[name] += int(value)
-        sent, delivered = entry['sent'], entry['delivered']
-        entry['delivered_ratio'] = (delivered / sent if sent and delivered is not None
-                                    else math.nan)
-        entry.update(delays.get(key, {'samples': 0, 'delay_mean': math.nan,
-                                      'delay_min': math.nan, 'delay_max': math.nan,
-                                      'age_mean': math.nan, 'margin_min': math.nan,
-                                      'delay_ok': None}))
+        entry.update(_rates(entry))
+        entry.update(delays.get(key, empty))
         per_link[key] = entry
-    margins = [e['margin_min'] for e in per_link.values()]
-    worst = min((m for m in margins if math.isfinite(m)), default=math.nan)
+    in_use = [(e['stale_fraction'], _in_use_ticks(trace, key)) for key, e in per_link.items()
+              if math.isfinite(e['stale_fraction'])]
+    weight = sum(w for _, w in in_use)
+    worst = {name: min((e[name] for e in per_link.values() if math.isfinite(e[name])),
+                       default=math.nan) for name in ('margin_min', 'upper_margin_min')}
+    margins = [m for m in worst.values() if math.isfinite(m)]
     return {
         'per_link': per_link,
         **totals,
-        'delivered_ratio': (totals['delivered'] / totals['sent'] if totals['sent']
-                            else math.nan),
-        'margin_min': worst,
-        'delay_ok': None if tau is None or not math.isfinite(worst)
-        else bool(worst >= -DELAY_TOL),
+        **_rates(totals),
+        'stale_fraction': (sum(f * w for f, w in in_use) / weight) if weight else math.nan,
+        **worst,
+        'delay_ok': (None if (tau is None and tau_max is None) or not margins
+                     else bool(min(margins) >= -DELAY_TOL)),
     }
+
+
+def _rates(counts: dict) -> dict:
+    """Return the loss, superseded, expired and delivered shares of ``counts['sent']``."""
+    sent = counts.get('sent')
+
+    def share(name):
+        value = counts.get(name)
+        return value / sent if sent and value is not None else math.nan
+    return {'loss_rate': share('dropped'), 'superseded_fraction': share('discarded'),
+            'expired_fraction': share('expired'), 'delivered_ratio': share('delivered')}
+
+
+def _in_use_ticks(trace, key: str) -> int:
+    """Return the number of ticks at which link ``'j->i'`` had a sample in use."""
+    sender, _, receiver = key.partition('->')
+    try:
+        a = list(trace.agent_ids).index(int(receiver))
+        stamps = np.asarray(trace.used_stamp[a][int(sender)], dtype=float)
+    except (ValueError, KeyError, IndexError):
+        return 0
+    return int(np.isfinite(stamps).sum())
 
 
 def _switch_list(trace) -> list[tuple[float, int]]:
@@ -500,12 +555,13 @@ def topology_statistics(trace) -> dict:
         and ``entries`` (list of ``[time, mode]``).
 
     """
-    entries = _switch_list(trace)
     t_first, t_last = run_span(trace)
     if not math.isfinite(t_first):
         t = np.asarray(trace.t, dtype=float)
         t_first, t_last = (float(t[0]), float(t[-1])) if t.size else (0.0, 0.0)
     t_end = t_last + float(trace.dt)
+    # A switch announced ahead for a time after the run's last tick did not happen in it.
+    entries = [e for k, e in enumerate(_switch_list(trace)) if k == 0 or e[0] <= t_last]
     switches = 0
     time_per_mode: dict[str, float] = {}
     for k, (since, mode) in enumerate(entries):
@@ -544,7 +600,8 @@ def jsonable(value):
 
 
 def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
-              position_index: Sequence[int] | None = None) -> dict:
+              position_index: Sequence[int] | None = None,
+              tau_max: float | None = None) -> dict:
     """
     Return every metric of a run as a JSON-serialisable dict.
 
@@ -558,6 +615,8 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
         ``(t0, t1)`` of the RMS window; default the last 25 % of the run span.
     position_index : sequence of int, optional
         Position components; default every even component.
+    tau_max : float, optional
+        The delay bound (see :func:`link_delays`).
 
     Returns
     -------
@@ -565,7 +624,8 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
         ``name``, ``agent_ids``, ``dt``, ``span``, ``window``, ``formation_error``
         (``full`` and ``position``: RMS per agent / team, settling), ``fault_estimation``,
         ``links``, ``topology``, ``meta`` and ``headline`` (``formation_rms``,
-        ``settling_time``, ``fault_rms_max``, ``delivered_ratio``, ``switches``). NaN and
+        ``settling_time``, ``fault_rms_max``, ``loss_rate``, ``superseded_fraction``,
+        ``expired_fraction``, ``stale_fraction``, ``switches``, ``delay_ok``). NaN and
         infinities are None.
 
     """
@@ -582,7 +642,7 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
         formation[key] = part
     formation['position_index'] = list(index)
     faults = fault_estimation_error(trace)
-    links = link_statistics(trace, tau)
+    links = link_statistics(trace, tau, tau_max)
     topology = topology_statistics(trace)
     summary = {
         'name': trace.name,
@@ -599,9 +659,24 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
             'formation_rms': formation['full']['team'],
             'settling_time': formation['full']['settling']['time'],
             'fault_rms_max': faults['max_rms'],
-            'delivered_ratio': links['delivered_ratio'],
+            'loss_rate': links['loss_rate'],
+            'superseded_fraction': links['superseded_fraction'],
+            'expired_fraction': links['expired_fraction'],
+            'stale_fraction': links['stale_fraction'],
             'switches': topology['switches'],
             'delay_ok': links['delay_ok'],
         },
     }
     return jsonable(summary)
+
+
+def link_bounds(scenario) -> dict:
+    """
+    Return the ``tau`` and ``tau_max`` a run of ``scenario`` is checked against.
+
+    ``tau(stamp)`` is the smallest artificial delay of a sample of that stamp (``u = 0``
+    for a random delay); ``tau_max`` the delay model's bound. Every summary (offline, ROS,
+    the golden check) takes them from here.
+    """
+    model = scenario.link.delay_model()
+    return {'tau': lambda stamp: model.delay(stamp, 0.0), 'tau_max': scenario.link.max_delay()}

@@ -34,6 +34,7 @@ import sys
 
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
+from ft_formation.core.metrics import link_bounds
 from ft_formation.report.bag import topic_counts, trace_from_bag
 from ft_formation.report.summary import format_headline, write_summary
 from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, str_param
@@ -144,9 +145,7 @@ class RecorderNode(Node):
         from rosbags.typesys import Stores, get_typestore
 
         self.scenario = load_scenario_param(self)
-        delay_model = self.scenario.link.delay_model()
-        # The smallest artificial delay of a sample stamped s (u = 0 for random delays).
-        self.tau = lambda stamp: delay_model.delay(stamp, 0.0)
+        self.bounds = link_bounds(self.scenario)      # the delay checks of the summary
         out_dir = str_param(self, 'out_dir', '') or f'runs/{self.scenario.name}'
         try:
             # Declared by type: a default of [] would make rclpy infer a byte array.
@@ -332,7 +331,7 @@ class RecorderNode(Node):
                                   'topology_not_understood': self.bad_topology,
                                   'start_time': self.start_time,
                                   'bag_version': BAG_VERSION}}
-            summary = write_summary(trace, self.out_dir, tau=self.tau, extra=extra)
+            summary = write_summary(trace, self.out_dir, extra=extra, **self.bounds)
             print(format_headline(summary), flush=True)
         except Exception as exc:  # noqa: BLE001 - the bag is safe; say what failed
             print(f'recorder: summary not written: {type(exc).__name__}: {exc}',

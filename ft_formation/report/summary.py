@@ -14,7 +14,7 @@ FIGURE_FILE = 'formation.png'
 
 
 def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
-                  window=None) -> dict:
+                  window=None, tau_max: float | None = None) -> dict:
     """
     Write ``out_dir/summary.json`` and ``out_dir/formation.png`` of a run.
 
@@ -27,6 +27,8 @@ def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
     tau : callable, optional
         Artificial delay ``tau(stamp)`` for the delay check (see
         :func:`ft_formation.core.metrics.link_delays`).
+    tau_max : float, optional
+        The delay bound (upper check, stale use), ``metrics.link_bounds``.
     extra : dict, optional
         More entries for the summary (e.g. topic counts, the bag path); they are made
         JSON-serialisable and override computed keys of the same name.
@@ -42,7 +44,7 @@ def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    summary = metrics.summarize(trace, tau=tau, window=window)
+    summary = metrics.summarize(trace, tau=tau, window=window, tau_max=tau_max)
     if extra:
         summary.update(metrics.jsonable(extra))
     figure = out / FIGURE_FILE
@@ -68,6 +70,11 @@ def _fmt(value, spec: str = '.4g', unit: str = '') -> str:
     return f'{value:{spec}}{unit}'
 
 
+def _pct(value) -> str:
+    """Format a share as a percentage (None as 'n/a')."""
+    return _fmt(None if value is None else 100.0 * value, '.1f', ' %')
+
+
 def format_headline(summary: dict) -> str:
     """
     Return the headline of a summary as a few lines for the terminal.
@@ -85,16 +92,18 @@ def format_headline(summary: dict) -> str:
     """
     head = summary.get('headline') or {}
     window = summary.get('window') or [None, None]
-    ratio = head.get('delivered_ratio')
     lines = [
         f'run {summary.get("name", "?")}: agents {summary.get("agent_ids", [])}',
         f'  formation error RMS (t in [{_fmt(window[0], ".2f")}, '
         f'{_fmt(window[1], ".2f")}] s): {_fmt(head.get("formation_rms"))}',
         f'  settling time: {_fmt(head.get("settling_time"), ".3g", " s")}',
         f'  max fault-estimation RMS: {_fmt(head.get("fault_rms_max"))}',
-        f'  delivered/sent: {_fmt(None if ratio is None else 100.0 * ratio, ".1f", " %")}'
-        f'   topology switches: {_fmt(head.get("switches"), "d")}',
+        f'  links: loss {_pct(head.get("loss_rate"))}, superseded '
+        f'{_pct(head.get("superseded_fraction"))}, expired {_pct(head.get("expired_fraction"))}'
+        f', in use beyond tau_bar + dt {_pct(head.get("stale_fraction"))}',
+        f'  topology switches: {_fmt(head.get("switches"), "d")}',
     ]
     if head.get('delay_ok') is not None:
-        lines.append(f'  every delivered delay >= tau(stamp): {_fmt(head["delay_ok"])}')
+        lines.append('  every delivered delay within [tau(stamp), tau_bar + dt]: '
+                     f'{_fmt(head["delay_ok"])}')
     return '\n'.join(lines)
