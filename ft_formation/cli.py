@@ -21,11 +21,19 @@ def _load(path: str):
     return load_scenario(path)
 
 
+def _settle_band(args) -> None:
+    """Refuse a settling band that is not a finite number > 0 (one line, exit 2)."""
+    band = getattr(args, 'settle_band', None)
+    if band is not None and not (band > 0.0 and band != float('inf')):
+        raise ConfigError('--settle-band', f'must be a finite number > 0, got {band}')
+
+
 def cmd_simulate(args) -> int:
     """Run a scenario offline and write summary.json and formation.png."""
     from ft_formation.core.engine import simulate
     from ft_formation.core.metrics import link_bounds
     from ft_formation.report.summary import format_headline, write_summary
+    _settle_band(args)
     scenario = _load(args.scenario)
     out = Path(args.out or f'runs/{scenario.name}-offline')
     out.mkdir(parents=True, exist_ok=True)
@@ -39,7 +47,7 @@ def cmd_simulate(args) -> int:
     print(f'simulating {scenario.name!r} offline ({scenario.n_agents} agents, '
           f'{args.duration or scenario.duration} s)', flush=True)
     trace = simulate(scenario, duration=args.duration, progress=progress)
-    summary = write_summary(trace, out, **link_bounds(scenario),
+    summary = write_summary(trace, out, **link_bounds(scenario), settle_band=args.settle_band,
                             extra={'scenario': str(Path(args.scenario).resolve())})
     print(format_headline(summary))
     print(f'wrote {out}/summary.json and {out}/formation.png')
@@ -75,15 +83,16 @@ def cmd_show(args) -> int:
 
 def cmd_report(args) -> int:
     """Build summary.json and formation.png from a recorded bag."""
-    from ft_formation.report.bag import trace_from_bag
     from ft_formation.core.metrics import link_bounds
+    from ft_formation.report.bag import trace_from_bag
     from ft_formation.report.summary import format_headline, write_summary
+    _settle_band(args)
     scenario = _load(args.scenario)
     n_ticks = int(round(scenario.duration / scenario.dt)) + 1
     trace = trace_from_bag(args.bag, scenario.name, range(1, scenario.n_agents + 1),
                            scenario.model.n, scenario.model.q, scenario.dt, n_ticks)
     out = Path(args.out or Path(args.bag).parent)
-    summary = write_summary(trace, out, **link_bounds(scenario))
+    summary = write_summary(trace, out, **link_bounds(scenario), settle_band=args.settle_band)
     print(format_headline(summary))
     return 0
 
@@ -257,6 +266,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('scenario')
     p.add_argument('--out', help='output directory (default runs/<name>-offline)')
     p.add_argument('--duration', type=float, help='override the scenario duration (s)')
+    p.add_argument('--settle-band', type=float,
+                   help='settling band of the max error (default 5 %% of the initial one)')
     p.set_defaults(func=cmd_simulate)
     p = sub.add_parser('check', help='validate a scenario and its gains')
     p.add_argument('scenario')
@@ -272,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('bag')
     p.add_argument('--scenario', required=True)
     p.add_argument('--out')
+    p.add_argument('--settle-band', type=float,
+                   help='settling band of the max error (default 5 %% of the initial one)')
     p.set_defaults(func=cmd_report)
     p = sub.add_parser('studies', help='list the paper studies with their references')
     p.set_defaults(func=cmd_studies)

@@ -263,3 +263,36 @@ def test_rms_of_a_constant_error_is_its_magnitude(c, n_ticks, n_agents):
     out = metrics.rms_error(trace)
     assert out['team'] == pytest.approx(abs(c), rel=1e-12, abs=1e-300)
     assert out['per_agent'] == pytest.approx([abs(c)] * n_agents, rel=1e-12, abs=1e-300)
+
+
+def test_fault_recovery_of_an_exponential_excursion_is_analytic():
+    """Baseline 0.01, a fault at 5 s, a jump to 0.05 decaying at rate a: 90 % back."""
+    a, dt = 2.0, 0.01
+    trace = make_trace(n_agents=1, n_ticks=1001, n=2, q=1, dt=dt)
+    t = trace.t
+    base, jump = 0.01, 0.04
+    trace.x[0, :, 0] = base + np.where(t >= 5.0, jump * np.exp(-a * (t - 5.0)), 0.0)
+    trace.f_true[0, t >= 5.0, 0] = 0.3
+    out = metrics.fault_recovery(trace, metrics.team_max_error(metrics.error_norms(trace)))
+    assert len(out) == 1 and out[0]['time'] == pytest.approx(5.0)
+    assert out[0]['baseline'] == pytest.approx(base) and out[0]['excursion'] == \
+        pytest.approx(jump)
+    # base + jump exp(-a s) <= base + 0.1 jump  <=>  s >= ln(10) / a
+    expected = math.log(10.0) / a
+    assert expected <= out[0]['recovery_time'] <= expected + dt + 1e-9
+    head = metrics.summarize(trace)['headline']
+    assert head['recovery_time_max'] == pytest.approx(out[0]['recovery_time'])
+    # The same fault with no recovery: the headline says so (None), it does not hide it.
+    trace.x[0, t >= 5.0, 0] = base + jump
+    assert math.isnan(metrics.fault_recovery(
+        trace, metrics.team_max_error(metrics.error_norms(trace)))[0]['recovery_time'])
+    assert metrics.summarize(trace)['headline']['recovery_time_max'] is None
+
+
+def test_settling_band_is_a_parameter():
+    """A band below the default shows the transient the default band hides."""
+    trace = make_trace(n_agents=1, n_ticks=201, n=2, q=1, dt=0.05)
+    trace.x[0, :, 0] = np.exp(-trace.t) + np.where((trace.t > 6) & (trace.t < 7), 0.02, 0.0)
+    wide = metrics.summarize(trace)['headline']['settling_time']
+    narrow = metrics.summarize(trace, settle_band=0.01)['headline']['settling_time']
+    assert wide < 3.5 and narrow >= 7.0

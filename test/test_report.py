@@ -9,6 +9,7 @@ from ft_formation.core.run_trace import Trace
 from ft_formation.report.plot import plot_run
 from ft_formation.report.summary import format_headline, write_summary
 import numpy as np
+import pytest
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
@@ -95,3 +96,12 @@ def test_headline_of_an_empty_run_says_n_a(tmp_path):
     summary = write_summary(trace, tmp_path)
     assert 'n/a' in format_headline(summary)
     assert format_headline({}).startswith('run ?')
+
+
+@pytest.mark.parametrize('band', ['-1', '0', 'nan', 'inf'])
+def test_a_bad_settling_band_is_one_line(band, capsys):
+    from ft_formation import cli
+    default = Path(__file__).resolve().parents[1] / 'params' / 'default.yaml'
+    assert cli.main(['simulate', str(default), '--settle-band', band]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and '--settle-band' in err[0]

@@ -27,6 +27,8 @@ SETTLE_FRACTION = 0.05
 SETTLE_FLOOR = 0.05
 #: Default metric window: the last ``DEFAULT_WINDOW_FRACTION`` of the run span.
 DEFAULT_WINDOW_FRACTION = 0.25
+#: Share of a fault's excursion still allowed when it counts as recovered (90 % back).
+RECOVERY_SHARE = 0.1
 #: Time a fault must have been present before :func:`fault_estimation_error` counts its
 #: estimation error as *converged* (``rms_after``).
 FAULT_SETTLE_DELAY = 2.0
@@ -250,6 +252,71 @@ def fault_onsets(trace) -> list[list[float]]:
         starts = np.flatnonzero(row & ~np.concatenate(([False], row[:-1])))
         out.append([float(t[k]) for k in starts])
     return out
+
+
+def fault_recovery(trace, max_error: np.ndarray, share: float = RECOVERY_SHARE,
+                   baseline_span: float = 1.0) -> list[dict]:
+    """
+    Return, per fault onset of the team, the excursion it caused and the recovery time.
+
+    For an onset at ``t0`` (any agent; onsets in order, each window ending at the next):
+    ``baseline`` is the team's max error just before, the largest value on
+    ``[t0 - baseline_span, t0)``; ``peak`` the largest value on ``[t0, t_next)``; the
+    recovery time is from ``t0`` to the first tick after the peak from which on the error
+    stays within ``baseline + share * (peak - baseline)`` until ``t_next`` (the
+    ``1 - share`` recovery of the excursion; NaN if it never does). This measures a fault
+    whatever the settling band: a compensated fault may never leave a band set by the
+    initial error.
+
+    Parameters
+    ----------
+    trace : Trace
+        The run.
+    max_error : ndarray, shape (K,)
+        The team's max error norm per tick (:func:`team_max_error`).
+    share : float
+        Share of the excursion still allowed at recovery (default 0.1: 90 % recovered).
+    baseline_span : float
+        Seconds before an onset that set the baseline.
+
+    Returns
+    -------
+    list of dict
+        ``{time, baseline, peak, peak_time, excursion, recovery_time}`` per onset.
+
+    """
+    t = np.asarray(trace.t, dtype=float)
+    values = np.asarray(max_error, dtype=float)
+    onsets = sorted({o for per_agent in fault_onsets(trace) for o in per_agent})
+    out = []
+    for k, t0 in enumerate(onsets):
+        t_next = onsets[k + 1] if k + 1 < len(onsets) else math.inf
+        before = (t >= t0 - baseline_span) & (t < t0) & np.isfinite(values)
+        during = np.flatnonzero((t >= t0) & (t < t_next) & np.isfinite(values))
+        entry = {'time': t0, 'baseline': math.nan, 'peak': math.nan, 'peak_time': math.nan,
+                 'excursion': math.nan, 'recovery_time': math.nan}
+        if before.any() and during.size:
+            base = float(np.max(values[before]))
+            top = int(during[np.argmax(values[during])])
+            entry.update(baseline=base, peak=float(values[top]), peak_time=float(t[top]),
+                         excursion=float(values[top]) - base)
+            limit = base + share * max(entry['excursion'], 0.0)
+            after = during[during >= top]
+            outside = np.flatnonzero(values[after] > limit)
+            if outside.size == 0:
+                entry['recovery_time'] = float(t[top]) - t0
+            elif outside[-1] + 1 < after.size:
+                entry['recovery_time'] = float(t[after[outside[-1] + 1]]) - t0
+        out.append(entry)
+    return out
+
+
+def _worst_recovery(entries: list) -> float:
+    """Return the longest recovery time; NaN when a fault's excursion never recovered."""
+    if any(math.isfinite(e['excursion']) and not math.isfinite(e['recovery_time'])
+           for e in entries):
+        return math.nan
+    return _nanmax([e['recovery_time'] for e in entries])
 
 
 def _fault_active(trace) -> np.ndarray:
@@ -601,7 +668,7 @@ def jsonable(value):
 
 def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
               position_index: Sequence[int] | None = None,
-              tau_max: float | None = None) -> dict:
+              tau_max: float | None = None, settle_band: float | None = None) -> dict:
     """
     Return every metric of a run as a JSON-serialisable dict.
 
@@ -617,6 +684,9 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
         Position components; default every even component.
     tau_max : float, optional
         The delay bound (see :func:`link_delays`).
+    settle_band : float, optional
+        Settling band of the team's max error norm (default: :func:`settling`'s, set by
+        the initial error); fault effects are measured apart, by :func:`fault_recovery`.
 
     Returns
     -------
@@ -638,7 +708,9 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
     for key, position in (('full', False), ('position', True)):
         norms = error_norms(trace, index, position)
         part = rms_error(trace, window, index, position)
-        part['settling'] = settling(t, team_max_error(norms))
+        part['settling'] = settling(t, team_max_error(norms), settle_band)
+        if key == 'full':
+            part['fault_recovery'] = fault_recovery(trace, team_max_error(norms))
         formation[key] = part
     formation['position_index'] = list(index)
     faults = fault_estimation_error(trace)
@@ -658,6 +730,7 @@ def summarize(trace, tau: Callable[[float], float] | None = None, window=None,
         'headline': {
             'formation_rms': formation['full']['team'],
             'settling_time': formation['full']['settling']['time'],
+            'recovery_time_max': _worst_recovery(formation['full']['fault_recovery']),
             'fault_rms_max': faults['max_rms'],
             'loss_rate': links['loss_rate'],
             'superseded_fraction': links['superseded_fraction'],

@@ -14,7 +14,8 @@ FIGURE_FILE = 'formation.png'
 
 
 def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
-                  window=None, tau_max: float | None = None) -> dict:
+                  window=None, tau_max: float | None = None,
+                  settle_band: float | None = None) -> dict:
     """
     Write ``out_dir/summary.json`` and ``out_dir/formation.png`` of a run.
 
@@ -29,6 +30,8 @@ def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
         :func:`ft_formation.core.metrics.link_delays`).
     tau_max : float, optional
         The delay bound (upper check, stale use), ``metrics.link_bounds``.
+    settle_band : float, optional
+        Settling band (``metrics.summarize``).
     extra : dict, optional
         More entries for the summary (e.g. topic counts, the bag path); they are made
         JSON-serialisable and override computed keys of the same name.
@@ -44,7 +47,8 @@ def write_summary(trace, out_dir, tau=None, extra: dict | None = None,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    summary = metrics.summarize(trace, tau=tau, window=window, tau_max=tau_max)
+    summary = metrics.summarize(trace, tau=tau, window=window, tau_max=tau_max,
+                                settle_band=settle_band)
     if extra:
         summary.update(metrics.jsonable(extra))
     figure = out / FIGURE_FILE
@@ -96,7 +100,8 @@ def format_headline(summary: dict) -> str:
         f'run {summary.get("name", "?")}: agents {summary.get("agent_ids", [])}',
         f'  formation error RMS (t in [{_fmt(window[0], ".2f")}, '
         f'{_fmt(window[1], ".2f")}] s): {_fmt(head.get("formation_rms"))}',
-        f'  settling time: {_fmt(head.get("settling_time"), ".3g", " s")}',
+        f'  settling time: {_fmt(head.get("settling_time"), ".3g", " s")}; slowest recovery '
+        f'after a fault (90 %): {_fmt(head.get("recovery_time_max"), ".3g", " s")}',
         f'  max fault-estimation RMS: {_fmt(head.get("fault_rms_max"))}',
         f'  links: loss {_pct(head.get("loss_rate"))}, superseded '
         f'{_pct(head.get("superseded_fraction"))}, expired {_pct(head.get("expired_fraction"))}'
