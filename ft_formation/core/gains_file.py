@@ -7,7 +7,7 @@ One format, version 2 (:func:`write_gains_file`, :func:`read_gains_file`)::
     version: 2
     kind: delayed_consensus_tracker     # the method the gains are for (controller or
                                         # observer name: output_coupled_constant, uio, ...)
-    scenario: seed000_example3          # the scenario it was designed for
+    scenario: yu2024_example3           # the scenario it was designed for
     method: delayed_consensus_hinf_uncertain_faults   # the design that produced it
     modes:                              # per-mode matrices, in the scenario's mode order
       - {mode: 1, K1: [[...]], K2: [[...]]}
@@ -50,11 +50,11 @@ VERSION = 2
 V1_KIND = 'ft_formation/gains'
 V1_VERSION = 1
 #: ``format`` of the seed 004 files before version 2.
-SEED004_FORMAT = 'ft_formation/seed004-gains-v1'
+NAMED_V1_FORMAT = 'ft_formation/seed004-gains-v1'
 #: Matrices a seed004-gains-v1 file may hold (seed 004, Theorems 4.1 and 4.2): the state
 #: feedback ``Kx``, the constant coupling ``Kg`` (Eq. (12)), the adaptive coupling ``Ld``
 #: and ``Xi`` (Eqs. (21)-(22)), the UIO's design unknowns ``H`` and ``J1`` (Eq. (4)).
-SEED004_KEYS = ('Kx', 'Kg', 'Ld', 'Xi', 'H', 'J1')
+NAMED_V1_KEYS = ('Kx', 'Kg', 'Ld', 'Xi', 'H', 'J1')
 #: Top-level keys of a version-2 file.
 _KEYS = ('format', 'version', 'kind', 'scenario', 'method', 'gains', 'modes', 'meta')
 
@@ -257,8 +257,8 @@ def read_gains_file(path, accept: Sequence[str] | None = None) -> GainsFile:
             raise ValueError('invalid YAML: ' + ' '.join(str(exc).split())) from None
     if isinstance(doc, dict) and doc.get('format') == FORMAT:
         found = _read_v2(doc)
-    elif isinstance(doc, dict) and doc.get('format') == SEED004_FORMAT:
-        found = _read_seed004_v1(doc)
+    elif isinstance(doc, dict) and doc.get('format') == NAMED_V1_FORMAT:
+        found = _read_named_v1(doc)
     elif isinstance(doc, dict) and 'format' not in doc and doc.get('kind') == V1_KIND:
         found = _read_v1(doc)
     else:
@@ -332,18 +332,18 @@ def _read_v1(doc: dict) -> GainsFile:
                      version=f'{V1_KIND} v{V1_VERSION}')
 
 
-def _read_seed004_v1(doc: dict) -> GainsFile:
+def _read_named_v1(doc: dict) -> GainsFile:
     """Check and return a seed004-gains-v1 document, as its reader did."""
-    unknown = sorted(str(k) for k in doc if k not in SEED004_KEYS + ('format', 'meta'))
+    unknown = sorted(str(k) for k in doc if k not in NAMED_V1_KEYS + ('format', 'meta'))
     if unknown:
         raise ValueError(f'{unknown[0]}: unknown key; expected format, meta, '
-                         + ', '.join(SEED004_KEYS))
-    gains = {key: _matrix(doc[key], key) for key in SEED004_KEYS if key in doc}
+                         + ', '.join(NAMED_V1_KEYS))
+    gains = {key: _matrix(doc[key], key) for key in NAMED_V1_KEYS if key in doc}
     if not gains:
-        raise ValueError('no gains: expected some of ' + ', '.join(SEED004_KEYS))
+        raise ValueError('no gains: expected some of ' + ', '.join(NAMED_V1_KEYS))
     meta = _meta(doc)
     return GainsFile(kind=None, gains=gains, meta=meta, scenario=meta.get('scenario'),
-                     method=meta.get('method'), version=SEED004_FORMAT)
+                     method=meta.get('method'), version=NAMED_V1_FORMAT)
 
 
 def read_gains_at(value, key: str, base_dir, accept: Sequence[str] | None = None,
