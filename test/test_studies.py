@@ -110,3 +110,15 @@ def test_reproduce_with_ros_runs_the_case_over_ros(tmp_path):
     assert list((tmp_path / 'ros_main' / 'bag').glob('*.mcap'))
     text = (tmp_path / 'report.md').read_text()
     assert 'ROS' in text and 'run_formation.sh --scenario' in text
+
+
+def test_a_case_names_the_checkout_copy_when_there_is_one(tmp_path, monkeypatch):
+    study = studies.find('yu2024')
+    monkeypatch.delenv('FT_REPO', raising=False)
+    assert study.scenario('example1') == study.directory / 'scenarios' / 'example1.yaml'
+    copy = tmp_path / 'ft_formation' / 'studies' / 'yu2024' / 'scenarios' / 'example1.yaml'
+    monkeypatch.setenv('FT_REPO', str(tmp_path))
+    assert study.scenario('example1') == study.directory / 'scenarios' / 'example1.yaml'
+    copy.parent.mkdir(parents=True)
+    copy.write_text('')
+    assert study.scenario('example1') == copy

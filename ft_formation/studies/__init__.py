@@ -131,9 +131,21 @@ class Study:
     directory: Path = field(default=Path('.'))
 
     def scenario(self, case: str, variant: str | None = None) -> Path:
-        """Return the scenario file of a case's variant (default: its main one)."""
+        """
+        Return the scenario file of a case's variant (default: its main one).
+
+        The checkout's copy when there is one (``FT_REPO``, set by ``scripts/setup.sh``):
+        the installed command then names, and runs, the file the user can open and edit.
+        """
         files = self.cases[case]
-        return self.directory / 'scenarios' / files[variant or next(iter(files))]
+        name = files[variant or next(iter(files))]
+        checkout = os.environ.get('FT_REPO')
+        if checkout:
+            mine = (Path(checkout) / 'ft_formation' / 'studies' / self.directory.name
+                    / 'scenarios' / name)
+            if mine.is_file():
+                return mine
+        return self.directory / 'scenarios' / name
 
     def case_of(self, scenario: Path) -> tuple[str, str] | None:
         """
@@ -256,8 +268,8 @@ def reproduce(study: Study, cases, out: Path | None, ros: bool, bags: dict | Non
         target = root / case if len(cases) > 1 or out is None else root
         case_bags = dict(bags or {})
         if ros:
-            for variant, name in study.cases[case].items():
-                scenario = study.directory / 'scenarios' / name
+            for variant in study.cases[case]:
+                scenario = study.scenario(case, variant)
                 case_bags[variant] = run_over_ros(scenario, target / f'ros_{variant}',
                                                   options.duration, options.progress)
         options.progress(f'{study.name} {case}: report')
