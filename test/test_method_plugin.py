@@ -113,3 +113,28 @@ def test_the_plugin_runs_over_ros_as_offline(tmp_path):
         return np.sqrt(np.nanmean(err ** 2, axis=1))
 
     assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+    timing = json.loads((out / 'summary.json').read_text())['timing']
+    assert set(timing['per_agent']) == {str(i) for i in range(1, 7)}
+    assert timing['fell_behind'] == (timing['late_fraction'] > 0.01)
+    assert all(a['ticks'] >= 0.98 * n_ticks for a in timing['per_agent'].values())
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_run_that_falls_behind_says_so(tmp_path):
+    """50 ms of work per 20 ms period: the headline says the run fell behind (issue 12)."""
+    data = yaml.safe_load((REPO / 'params' / 'default.yaml').read_text())
+    data.update(name='slow_run', duration=3.0)
+    data['controller'] = {'type': 'slow_tracker'}
+    path = tmp_path / 'slow.yaml'
+    path.write_text(yaml.safe_dump(data))
+    env = _env(str(REPO / 'test' / 'plugins' / 'slow_tracker.py'), base=isolated_ros_env())
+    out = tmp_path / 'ros'
+    proc = subprocess.run(['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario',
+                           str(path), '--out', str(out), '--start-delay', '4'], env=env,
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    timing = json.loads((out / 'summary.json').read_text())['timing']
+    assert timing['fell_behind'] is True and timing['late_fraction'] > 0.5, timing
+    assert timing['worst_lateness_s'] > 0.5 and len(timing['per_agent']) == 6
+    assert 'real time: FELL BEHIND' in proc.stdout

@@ -38,6 +38,35 @@ from rclpy.node import Node
 FUTURE_TOLERANCE = 0.5  # s; msg_schemas/agent_output.yaml, reason 'malformed'
 
 
+class TickTiming:
+    """
+    How late this agent ran its ticks (issue 12): what ``/diagnostics`` reports.
+
+    A tick is *late* when it runs more than one period after its due time (scenario time
+    ``k dt`` on the run clock); a callback that runs several ticks in a row catches up.
+    """
+
+    def __init__(self, dt: float):
+        """Start counting for a period ``dt`` (s)."""
+        self.dt = float(dt)
+        self.ticks = self.late = self.caught_up = self.burst_max = 0
+        self.worst = 0.0
+
+    def tick(self, lateness: float, burst: int) -> None:
+        """Count one tick run ``lateness`` s after it was due, ``burst``-th in its callback."""
+        self.ticks += 1
+        self.late += int(lateness > self.dt)
+        self.worst = max(self.worst, float(lateness))
+        self.caught_up += int(burst > 0)
+        self.burst_max = max(self.burst_max, burst + 1)
+
+    def values(self) -> dict:
+        """Return the counters as ``timing.*`` diagnostic values."""
+        return {'timing.ticks': self.ticks, 'timing.late': self.late,
+                'timing.worst_lateness_s': round(self.worst, 6),
+                'timing.caught_up': self.caught_up, 'timing.burst_max': self.burst_max}
+
+
 class AgentNode(Node):
     """One agent: subscribes to its neighbours and steps its own vehicle at the rate."""
 
@@ -54,6 +83,7 @@ class AgentNode(Node):
         self._n_ticks = int(round(self.scenario.duration / self.scenario.dt)) + 1
         self._modes: list[tuple[float, int]] = []
         self._fault_revision = -1
+        self.timing = TickTiming(self.scenario.dt)
         self.diagnostics = Diagnostics(self, f'agent_{self.agent_id}', self._link_values)
         self.clock = RunClock(self, self._on_topology)
         self._out_type = message_class('agent_output')
@@ -192,8 +222,11 @@ class AgentNode(Node):
         t_now = self.clock.t()
         if t_now is None or t_now < 0.0:
             return
+        burst = 0
         while self.core.tick < self._n_ticks and self.core.tick * self.scenario.dt <= t_now:
             t = self.core.tick * self.scenario.dt
+            self.timing.tick(self.clock.t() - t, burst)
+            burst += 1
             mode = self._mode_at(t)
             if mode != self.core.mode:
                 self.core.set_mode(mode)
@@ -229,7 +262,7 @@ class AgentNode(Node):
         self._pub_tel.publish(tel)
 
     def _link_values(self) -> dict:
-        values = {}
+        values = self.timing.values()
         for j, link in self.core.links.items():
             stats = link.stats.as_dict()
             if not stats.get('sent'):

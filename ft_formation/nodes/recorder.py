@@ -35,7 +35,7 @@ import sys
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.metrics import link_bounds
-from ft_formation.report.bag import topic_counts, trace_from_bag
+from ft_formation.report.bag import agent_timing, topic_counts, trace_from_bag
 from ft_formation.report.summary import format_headline, write_summary
 from ft_formation.ros.common import Diagnostics, load_scenario_param, run_node, str_param
 from ft_formation.ros.qos import message_class, qos_for
@@ -327,6 +327,7 @@ class RecorderNode(Node):
                                    sc.model.n, sc.model.q, sc.dt,
                                    int(round(sc.duration / sc.dt)) + 1)
             extra = {'topic_counts': counts, 'bag': str(self.bag_path),
+                     'timing': agent_timing(self.bag_path),
                      'recorder': {'stopped_by': reason, 'write_errors': self.write_errors,
                                   'topology_not_understood': self.bad_topology,
                                   'start_time': self.start_time,

@@ -49,6 +49,42 @@ def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
     return out
 
 
+#: A run fell behind real time when more than this share of its ticks ran late.
+LATE_SHARE_LIMIT = 0.01
+
+
+def agent_timing(bag_dir) -> dict:
+    """
+    Return how late the agents ran their ticks, from their last ``/diagnostics`` status.
+
+    Returns
+    -------
+    dict
+        ``per_agent`` (``{id: {ticks, late, worst_lateness_s, caught_up, burst_max}}``),
+        ``ticks``, ``late_fraction`` (late ticks over all ticks; late: run more than one
+        period after it was due), ``worst_lateness_s``, ``burst_max`` and ``fell_behind``
+        (``late_fraction > LATE_SHARE_LIMIT``); None values when no agent reported.
+
+    """
+    per_agent = {}
+    for agent, values in sorted(last_agent_diagnostics(bag_dir).items()):
+        entry = {key[len('timing.'):]: _number(value) for key, value in values.items()
+                 if key.startswith('timing.')}
+        if entry:
+            per_agent[agent] = entry
+    ticks = sum(e.get('ticks', 0.0) for e in per_agent.values())
+    late = sum(e.get('late', 0.0) for e in per_agent.values())
+    share = late / ticks if ticks else None
+    return {
+        'per_agent': per_agent, 'ticks': ticks,
+        'late_fraction': share,
+        'worst_lateness_s': max((e.get('worst_lateness_s', 0.0) for e in per_agent.values()),
+                                default=None),
+        'burst_max': max((e.get('burst_max', 0.0) for e in per_agent.values()), default=None),
+        'fell_behind': None if share is None else bool(share > LATE_SHARE_LIMIT),
+    }
+
+
 def topic_counts(bag_dir) -> dict[str, int]:
     """
     Return the number of messages per topic of a bag.

@@ -111,4 +111,10 @@ def format_headline(summary: dict) -> str:
     if head.get('delay_ok') is not None:
         lines.append('  every delivered delay within [tau(stamp), tau_bar + dt]: '
                      f'{_fmt(head["delay_ok"])}')
+    timing = summary.get('timing') or {}
+    if timing.get('fell_behind') is not None:
+        state = 'FELL BEHIND' if timing['fell_behind'] else 'kept'
+        lines.append(f'  real time: {state} (ticks late {_pct(timing.get("late_fraction"))}, '
+                     f'worst {_fmt(timing.get("worst_lateness_s"), ".3g", " s")}, bursts '
+                     f'of up to {_fmt(timing.get("burst_max"), ".0f")} ticks)')
     return '\n'.join(lines)

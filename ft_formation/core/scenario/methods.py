@@ -9,6 +9,8 @@ holds no method's schema. ``interaction`` is seed 004's physical coupling term
 
 from __future__ import annotations
 
+import dataclasses
+
 from pathlib import Path
 from typing import Any, Mapping
 import warnings
@@ -65,7 +67,11 @@ def read_controller(data: Any, key: str, ctx: LoadContext) -> ControllerConfig:
     kind = (data or {}).get('type', DEFAULTS['controller'])
     method = lookup('controller', kind, fields.join_key(key, 'type'))
     # The method gets the section as written (None when absent): its reader owns defaults.
-    return method.read(data, key, ctx)
+    config = method.read(data, key, ctx)
+    # The settings name the method that was looked up, whoever's reader made them (a
+    # method may reuse another's schema): AgentCore builds from this name.
+    return config if config.kind == method.name else dataclasses.replace(config,
+                                                                         kind=method.name)
 
 
 def read_allocator(data: Any, key: str, model) -> AllocatorConfig:
