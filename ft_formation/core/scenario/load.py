@@ -42,6 +42,11 @@ __all__ = ['CHECK_STEP', 'load_scenario', 'scenario_from_dict']
 #: Spacing (s) of the time grid on which formation feasibility, disturbance and fault
 #: expressions are checked at load time.
 CHECK_STEP = 0.1
+#: Most control periods a run may have (e.g. 100 Hz for 5.5 h): a typo in ``duration`` or
+#: ``rate`` must be refused, not allocate a grid of billions of ticks (issue 13, item 10).
+MAX_TICKS = 2_000_000
+#: Most points of the load-time check grid; longer runs are checked on a coarser grid.
+MAX_CHECK_POINTS = 20_000
 
 _TOP_KEYS = ('name', 'description', 'duration', 'rate', 'seed', 'agents', 'formation',
              'graphs', 'switching', 'links', 'faults', 'observer', 'controller', 'allocator',
@@ -114,6 +119,10 @@ def _build(data: Any, file: str | None) -> Scenario:
     description = fields.string(top.get('description', ''), 'description')
     duration = fields.real(top['duration'], 'duration', lo=0.0, lo_open=True)
     rate = fields.real(top['rate'], 'rate', lo=0.0, lo_open=True)
+    if duration * rate > MAX_TICKS:
+        raise ConfigError('duration', f'{duration:g} s at {rate:g} Hz is {duration * rate:.3g} '
+                          f'control periods; at most {MAX_TICKS:,} (a shorter duration or a '
+                          'lower rate)')
     dt = 1.0 / rate
     seed = fields.integer(top.get('seed', 0), 'seed', lo=0)
     run_grid = fields.time_grid(duration, dt)
@@ -125,7 +134,7 @@ def _build(data: Any, file: str | None) -> Scenario:
     if not isinstance(design, Mapping):
         raise ConfigError('design', 'expected a mapping (parameters of ft-formation design), '
                           f'got {fields.type_name(design)}')
-    check_grid = fields.time_grid(duration, CHECK_STEP)
+    check_grid = fields.time_grid(duration, max(CHECK_STEP, duration / MAX_CHECK_POINTS))
     disturbance = read_disturbance(dist_spec, 'agents.disturbance', n_agents, model.nw,
                                    check_grid)
     offsets, reference, tol = read_formation(top['formation'], 'formation', model, n_agents,

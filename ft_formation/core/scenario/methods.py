@@ -121,7 +121,15 @@ def read_interaction(data: Any, key: str, n_agents: int, n: int, seed: int
         Ca = fields.matrix(bound['Ca'], fields.join_key(bkey, 'Ca'), cols=n,
                            symbol='Ca (r x n)')
         interaction = SinCoupling(n, weights, state, row, La, Ca)
-    report = bound_report(interaction, seed=seed, samples=INTERACTION_CHECK_SAMPLES)
+    try:
+        with np.errstate(over='raise', invalid='raise'):
+            report = bound_report(interaction, seed=seed, samples=INTERACTION_CHECK_SAMPLES)
+    except (np.linalg.LinAlgError, FloatingPointError) as exc:
+        # Weights or a bound too large to square in floating point (issue 13, item 10:
+        # the fuzzer found 1e308): one line at the section, not a numpy traceback.
+        raise ConfigError(key, 'the Assumption 2.2 check cannot be computed with these '
+                          f'weights and bound ({type(exc).__name__}: {exc}); are they of '
+                          'a physical size?') from None
     if not report['within_bound']:
         # stacklevel 2: the warning names the loader's call, not this line.
         warnings.warn(f'{key}: Assumption 2.2 (seed 004) fails numerically: '
