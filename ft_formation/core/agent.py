@@ -115,8 +115,7 @@ class AgentCore:
         max_age = scenario.link.max_age or (scenario.link.max_delay() + 1.0)
         self._history_len = int(np.ceil((max_age + scenario.link.max_delay()) / self.dt)) + 4
         self._history = np.full((self._history_len, self.out_size), np.nan)
-        self.mode = scenario.initial_mode
-        self.graph = scenario.graphs[self.mode]
+        self.set_mode(scenario.initial_mode)
         self._u_prev = np.zeros(self.q)
         self._labels: dict[tuple, list] = {}
         self.tick = 0
@@ -126,6 +125,10 @@ class AgentCore:
         """Switch to topology mode ``mode`` (0-based)."""
         self.mode = int(mode)
         self.graph = self.scenario.graphs[self.mode]
+        self._active = self.graph.in_neighbours(self.index)
+        # Links the topology leaves unused in this mode: they still carry their samples.
+        used = {j for j, _ in self._active}
+        self._idle = [j for j in self.links if j not in used]
 
     def set_faults(self, specs) -> None:
         """Replace this agent's actuator faults by ``specs`` (validated fault specs)."""
@@ -142,7 +145,7 @@ class AgentCore:
 
     def in_neighbours(self) -> list:
         """Return ``[(j, a_ij)]`` (0-based) of the mode in force."""
-        return self.graph.in_neighbours(self.index)
+        return self._active
 
     def receive(self, sender: int, stamp: float, seq: int, payload) -> bool:
         """
@@ -185,13 +188,9 @@ class AgentCore:
         payload = self.controller.payload(inp)
         self._history[k % self._history_len] = payload
         consensus, used = [], {}
-        active = self.in_neighbours()
-        if len(active) < len(self.links):
-            # Links the topology leaves unused now still carry their samples (receive).
-            idle = set(self.links) - {j for j, _ in active}
-            for j in idle:
-                self.links[j].advance(t)
-        for j, a_ij in active:
+        for j in self._idle:
+            self.links[j].advance(t)
+        for j, a_ij in self._active:
             sample = self.links[j].latest(t)
             if sample is None:
                 continue
