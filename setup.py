@@ -52,6 +52,7 @@ setup(
             'fault_injector = ft_formation.nodes.fault_injector:main',
             'reference = ft_formation.nodes.reference:main',
             'recorder = ft_formation.nodes.recorder:main',
+            'vehicles = ft_formation.nodes.vehicles:main',
             'ft-formation = ft_formation.cli:main',
         ],
     },

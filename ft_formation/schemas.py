@@ -15,7 +15,8 @@ import yaml
 
 SCHEMA_NAMES = (
     'agent_output', 'agent_telemetry', 'topology', 'fault_state', 'fault_command',
-    'fault_response', 'reference', 'diagnostics', 'physics_state',
+    'fault_response', 'reference', 'diagnostics', 'physics_state', 'vehicle_state',
+    'vehicle_command', 'vehicle_odometry',
 )
 
 

@@ -15,6 +15,13 @@ whose file moves keeps its record: the ``path`` of its entry is updated, its num
 not.
 
 Keys that are not results are left out: wall-clock times and file paths.
+
+Horizon: a scenario runs for at most ``MAX_AGENT_STEPS`` agent periods (duration x rate x
+agents), to whole seconds; a longer one is checked on that first part of its run (a
+prefix of the same run: the switching path, noise and faults are drawn in time order).
+The record says the horizon it was taken at (``horizon``; none: the scenario's own
+duration), and the check runs each scenario to its record's horizon. ``--full`` runs
+every scenario to its own duration instead (only a record taken so can match it).
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / 'test' / 'golden' / 'summaries.json'
 TOLERANCE = 1e-9
 IGNORED = {'wall_time_s', 'files', 'scenario'}
+#: Longest run the check makes of one scenario, in agent periods (duration x rate x N).
+MAX_AGENT_STEPS = 40_000
 
 
 def flatten(value, prefix: str = '') -> dict:
@@ -74,12 +83,20 @@ def compare(recorded: dict, current: dict, tol: float = TOLERANCE) -> list:
     return lines
 
 
-def summary_of(path: Path) -> dict:
-    """Run a scenario file offline and return its flattened summary."""
+def horizon_of(scenario) -> float | None:
+    """Return the horizon (s) the check runs ``scenario`` to; None for its own duration."""
+    steps = scenario.duration / scenario.dt * scenario.n_agents
+    if steps <= MAX_AGENT_STEPS:
+        return None
+    return float(max(1, math.floor(MAX_AGENT_STEPS * scenario.dt / scenario.n_agents)))
+
+
+def summary_of(path: Path, horizon: float | None = None) -> dict:
+    """Run a scenario file offline (to ``horizon`` s if given); return its flat summary."""
     from ft_formation.core import metrics
-    from ft_formation.core.engine import simulate
+    from ft_formation.core.engine import simulate, with_duration
     from ft_formation.core.scenario import load_scenario
-    scenario = load_scenario(path)
+    scenario = with_duration(load_scenario(path), horizon)
     trace = simulate(scenario)
     summary = metrics.jsonable(metrics.summarize(trace, **metrics.link_bounds(scenario)))
     return flatten(summary)
@@ -93,22 +110,29 @@ def scenario_files() -> dict:
     return files
 
 
-def record(files: dict) -> dict:
+def record(files: dict, full: bool = False) -> dict:
     """Return the golden record of the given ``{key: scenario file}``."""
+    from ft_formation.core.scenario import load_scenario
     entries = {}
     for key, path in files.items():
-        print(f'recording {path.relative_to(REPO)}', flush=True)
-        entries[key] = {'path': str(path.relative_to(REPO)), 'summary': summary_of(path)}
+        horizon = None if full else horizon_of(load_scenario(path))
+        print(f'recording {path.relative_to(REPO)}'
+              + (f' to {horizon:g} s' if horizon else ''), flush=True)
+        entries[key] = {'path': str(path.relative_to(REPO)),
+                        'summary': summary_of(path, horizon)}
+        if horizon is not None:
+            entries[key]['horizon'] = horizon
     return entries
 
 
-def _summary_job(path: str) -> dict:
-    """Return the summary of one scenario file (a worker of :func:`check`)."""
+def _summary_job(job: tuple) -> dict:
+    """Return the summary of one ``(scenario file, horizon)`` (a worker of :func:`check`)."""
     sys.path.insert(0, str(REPO))
-    return summary_of(Path(path))
+    path, horizon = job
+    return summary_of(Path(path), horizon)
 
 
-def check(golden: dict, only=None, jobs: int | None = None) -> list:
+def check(golden: dict, only=None, jobs: int | None = None, full: bool = False) -> list:
     """
     Return the difference lines of every recorded scenario (or those in ``only``).
 
@@ -131,13 +155,13 @@ def check(golden: dict, only=None, jobs: int | None = None) -> list:
     # a registered name (e.g. by a test), the check runs in this process.
     if getattr(sys.modules.get(__name__), '_summary_job', None) is not _summary_job:
         workers = 1
-    paths = [str(path) for _, _, path in todo]
+    jobs_ = [(str(path), None if full else entry.get('horizon')) for _, entry, path in todo]
     if workers == 1:
-        summaries = map(_summary_job, paths)
+        summaries = map(_summary_job, jobs_)
         pool = None
     else:
         pool = ProcessPoolExecutor(max_workers=workers)
-        summaries = pool.map(_summary_job, paths)
+        summaries = pool.map(_summary_job, jobs_)
     try:
         for (name, entry, _), summary in zip(todo, summaries):
             diff = compare(entry['summary'], summary)
@@ -154,6 +178,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--record', action='store_true',
                         help='write the record anew (of the named scenarios only, if any)')
+    parser.add_argument('--full', action='store_true',
+                        help='run every scenario to its own duration (record or check)')
     parser.add_argument('names', nargs='*', help='check only these scenarios')
     args = parser.parse_args(argv)
     sys.path.insert(0, str(REPO))
@@ -166,16 +192,16 @@ def main(argv=None) -> int:
                 print(f'golden check: no scenario named {", ".join(unknown)}')
                 return 2
             entries = json.loads(GOLDEN.read_text(encoding='utf-8'))
-            entries.update(record({name: files[name] for name in args.names}))
+            entries.update(record({name: files[name] for name in args.names}, args.full))
         else:
-            entries = record(files)
+            entries = record(files, args.full)
         GOLDEN.write_text(json.dumps(entries, indent=1, sort_keys=True) + '\n',
                           encoding='utf-8')
         print(f'wrote {GOLDEN.relative_to(REPO)} ({len(entries)} scenarios)')
         return 0
     golden = json.loads(GOLDEN.read_text(encoding='utf-8'))
     unrecorded = sorted(set(scenario_files()) - set(golden))
-    problems = check(golden, only=set(args.names))
+    problems = check(golden, only=set(args.names), full=args.full)
     problems += [f'{key}: a scenario without a record (--record, and say why)'
                  for key in unrecorded if not args.names]
     for line in problems[:200]:

@@ -11,6 +11,7 @@ usage() {
 usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--start-delay S]
                                 [--no-live-faults] [--agents-per-process K | --one-process-per-agent]
                                 [--telemetry-every K] [--agents FIRST-LAST] [--restart]
+                                [--vehicle-node [--odometry POS VEL]]
 
   --scenario FILE   scenario file (default params/default.yaml)
   --duration S      run length in seconds (default: the scenario's)
@@ -30,10 +31,17 @@ usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--
                     each agent publishes its telemetry every K-th tick (default 1: every
                     tick; the metrics are then taken on the recorded ticks)
 
+  --vehicle-node    simulate the vehicles in their own process (`vehicles` node) and
+                    run the agents with -p vehicle:=topic: measurement and command over
+                    /agent_<i>/vehicle/{state,command}; a vehicle outlives its agent
+  --odometry POS VEL
+                    with --vehicle-node: state indices of position and velocity (comma
+                    lists, e.g. 0,2 1,3), published as nav_msgs/Odometry per vehicle
   --restart         start the topology manager, the fault injector or the reference
                     again if it dies (up to 3 times each): the run keeps its time origin,
-                    mode path and fault state (agents are not restarted: a restarted
-                    agent would re-simulate its vehicle from t = 0)
+                    mode path and fault state; with --vehicle-node also a dead agent
+                    process, which rejoins from its vehicle's measurements (without it
+                    agents are not restarted: one would re-simulate its vehicle from 0)
 
 A process that dies during the run (other than the recorder) is reported and the run goes
 on without it (logs/deaths.txt). Exit status: 0, 1 if the recorder failed, 2 for bad
@@ -53,6 +61,8 @@ per_process=auto
 telemetry_every=1
 agents=""
 restart=false
+vehicle_node=false
+odometry=()
 while [ "$#" -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a file}; shift 2 ;;
@@ -65,6 +75,10 @@ while [ "$#" -gt 0 ]; do
         --telemetry-every) telemetry_every=${2:?--telemetry-every needs a number}; shift 2 ;;
         --agents) agents=${2:?--agents needs FIRST-LAST}; shift 2 ;;
         --restart) restart=true; shift ;;
+        --vehicle-node) vehicle_node=true; shift ;;
+        --odometry) odometry=(-p "odometry_position:=[${2:?--odometry needs POS VEL}]"
+                              -p "odometry_velocity:=[${3:?--odometry needs POS VEL}]")
+                    shift 3 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
     esac
@@ -137,6 +151,7 @@ trap 'exit 143' TERM
 common=(-p "scenario:=$scenario")
 [ -n "$duration" ] && common+=(-p "duration:=$duration")
 agent_args=(-p "telemetry_every:=$telemetry_every")
+$vehicle_node && agent_args+=(-p vehicle:=topic)
 
 cmds=()
 start() {  # start LOGNAME EXE ARGS... : one process, logged, its pid and command kept
@@ -166,6 +181,11 @@ start recorder recorder --ros-args "${common[@]}" -p "out_dir:=$out"
 start fault_injector fault_injector --ros-args "${common[@]}" -p live_commands:=$live_faults \
     -p "state_file:=$out/logs/fault_state.json"
 start reference reference --ros-args "${common[@]}"
+if $vehicle_node; then
+    ids=$(seq -s, "$first_agent" "$last_agent")
+    start vehicles vehicles --ros-args "${common[@]}" -p "agent_ids:=[$ids]" \
+        ${odometry[@]+"${odometry[@]}"}
+fi
 if [ "$per_process" -eq 1 ]; then
     for i in $(seq "$first_agent" "$last_agent"); do
         start "agent_$i" agent --ros-args -r "__ns:=/agent_$i" -p "agent_id:=$i" \
@@ -204,7 +224,10 @@ while kill -0 "${pids[0]}" 2>/dev/null; do
         wait "${pids[$k]}" 2>/dev/null || rc=$?
         how="exit $rc"
         [ "$rc" -gt 128 ] && how="signal $((rc - 128))"
-        if $restart && [[ ${names[$k]} != agent* ]] && [ "${restarts[$k]:-0}" -lt 3 ]; then
+        restartable=true
+        [[ ${names[$k]} == agent* ]] && ! $vehicle_node && restartable=false
+        [ "${names[$k]}" = vehicles ] && restartable=false
+        if $restart && $restartable && [ "${restarts[$k]:-0}" -lt 3 ]; then
             restart_process "$k"
             echo "warning: ${names[$k]} died ($how) at ~$(( $(date +%s) - began )) s;" \
                  "started again (restart ${restarts[$k]})" >&2

@@ -19,7 +19,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = 'ft_formation'
 EXECUTABLES = (
-    'agent', 'topology_manager', 'fault_injector', 'reference', 'recorder', 'ft-formation')
+    'agent', 'topology_manager', 'fault_injector', 'reference', 'recorder', 'vehicles',
+    'ft-formation')
 SHARE_DIRS = ('params', 'msg_schemas', 'scripts')
 # Top-level entries of the repository that are not part of the package sources.
 TOP_IGNORE = {'.git', '.venv', '.ws', 'build', 'install', 'log', 'runs'}

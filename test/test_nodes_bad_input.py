@@ -42,7 +42,8 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(EXAMPLE1.read_text().replace('count: 4', 'count: 4\n  colour: red', 1))
     for exe, extra in (('agent', ['-p', 'agent_id:=1']), ('topology_manager', []),
-                       ('fault_injector', []), ('reference', []), ('recorder', [])):
+                       ('fault_injector', []), ('reference', []), ('recorder', []),
+                       ('vehicles', [])):
         proc = subprocess.run(
             resolve_executable(exe) + ['--ros-args', '-p', f'scenario:={bad}'] + extra,
             env=isolated_ros_env(), capture_output=True, text=True, timeout=60)
@@ -50,6 +51,21 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path):
         assert proc.returncode == 2, (exe, proc.stderr)
         assert len(lines) == 1, (exe, lines)
         assert str(bad) in lines[0] and 'colour' in lines[0], lines[0]
+
+
+@pytest.mark.parametrize('exe, args, key', [
+    ('vehicles', ['-p', 'fail_safe:=coast'], 'fail_safe'),
+    ('vehicles', ['-p', 'agent_ids:=[1,9]'], 'agent_ids'),
+    ('vehicles', ['-p', 'odometry_position:=[0,99]'], 'odometry_position'),
+    ('vehicles', ['-p', 'command_timeout:=0.0'], 'hold_after'),
+    ('agent', ['-p', 'agent_id:=1', '-p', 'vehicle:=remote'], 'vehicle')])
+def test_bad_vehicle_parameters_exit_2_with_one_line(exe, args, key):
+    """The vehicles node's and the agent's vehicle parameters: one line naming the key."""
+    proc = subprocess.run(
+        resolve_executable(exe) + ['--ros-args', '-p', f'scenario:={EXAMPLE1}'] + args,
+        env=isolated_ros_env(), capture_output=True, text=True, timeout=60)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and key in lines[0], proc.stderr
 
 
 def test_agent_id_out_of_range_exits_2():

@@ -59,6 +59,6 @@ def test_package_xml_declares_exactly_what_the_code_uses():
 
 def test_the_check_sees_a_missing_and_an_unused_dependency():
     used, deps = used_modules(), declared()
-    assert mismatches(used | {'nav_msgs'}, deps) == ['imported but not declared: nav_msgs']
+    assert mismatches(used | {'tf2_msgs'}, deps) == ['imported but not declared: tf2_msgs']
     assert mismatches(used, deps | {'geometry_msgs'}) == ['declared but not used: geometry_msgs']
     assert mismatches(used - {'filterpy'}, deps) == ['declared but not used: python3-filterpy-pip']

@@ -25,12 +25,11 @@ from dataclasses import dataclass
 from ft_formation import schemas
 from ft_formation.core.allocators import AllocatorContext
 from ft_formation.core.controllers.base import AgentContext, ControlInput, NeighbourSample
-from ft_formation.core.faults import ActuatorFaults, fault_from_spec
-from ft_formation.core.interaction import PhysicsInbox
+from ft_formation.core.faults import ActuatorFaults
 from ft_formation.core.observer import make_observer
 from ft_formation.core.registry import lookup
 from ft_formation.core.scenario.agent_types import to_state
-from ft_formation.core.vehicles import VehicleContext
+from ft_formation.core.vehicle_core import replace_faults, VehicleCore
 import numpy as np
 
 
@@ -63,6 +62,30 @@ class StepResult:
     state_after: np.ndarray | None = None
 
 
+@dataclass
+class Decision:
+    """
+    The controller's half of tick k (:meth:`AgentCore.decide`): the command and its context.
+
+    ``u_cmd`` is the actuators' command and ``bypass`` the part beside the faults (or
+    None); the rest is what the tick's telemetry reports besides the vehicle's values.
+    """
+
+    tick: int
+    t: float
+    mode: int
+    payload: np.ndarray
+    u_cmd: np.ndarray
+    bypass: np.ndarray | None
+    x_hat: np.ndarray
+    f_hat: np.ndarray
+    h: np.ndarray
+    r: np.ndarray
+    coupling: float
+    used: dict
+    alloc: tuple
+
+
 class AgentCore:
     """
     Agent ``index`` (0-based) of a scenario: plant, observer, controller, faults, inbox.
@@ -73,10 +96,14 @@ class AgentCore:
         The loaded, validated scenario.
     index : int
         0-based agent index (agent id ``index + 1``).
+    own_vehicle : bool
+        Simulate the vehicle here (the offline engine, the agent node with its own
+        plant); False when a vehicles node simulates it and :meth:`decide` is given
+        the measurements (issue 13, item 8).
 
     """
 
-    def __init__(self, scenario, index: int):
+    def __init__(self, scenario, index: int, own_vehicle: bool = True):
         self.scenario = scenario
         self.index = int(index)
         self.agent_id = self.index + 1
@@ -86,10 +113,13 @@ class AgentCore:
         self.dt = scenario.dt
         self.n, self.q = model.n, model.q
         self.interaction = getattr(scenario, 'interaction', None)
-        self.plant = lookup('vehicle', model.kind, 'agents.model.type').build(
-            model, VehicleContext(scenario.x0[self.index], self.dt,
-                                  self.interaction is not None, int(scenario.seed),
-                                  self.index))
+        # The vehicle half (core/vehicle_core.py): here, or apart in the ROS vehicles
+        # node (``own_vehicle`` False), where the agent gets measurements and sends
+        # commands over topics.
+        self.faults = ActuatorFaults(self.q)
+        self.vehicle = VehicleCore(scenario, self.index, self.faults) if own_vehicle else None
+        self.plant = self.vehicle.plant if own_vehicle else None
+        self.physics = self.vehicle.physics if own_vehicle else None
         obs = kind.observer
         self.observer = make_observer(obs.kind, model.A, model.B, model.Cy, self.dt,
                                       model=model, **obs.params)
@@ -116,13 +146,6 @@ class AgentCore:
                              f'not payload entries of type {kind.name!r}')
         self._unshared_zero = np.array([k for k, name in enumerate(names) if name in zero],
                                        dtype=int)
-        # Physics (seed 004, Eq. (1)): the true states of the physically coupled agents.
-        self.physics = None
-        if self.interaction is not None:
-            sources = self.interaction.coupled(self.index)
-            self.physics = PhysicsInbox(sources, {j: scenario.x0[j] for j in sources},
-                                        self.dt)
-        self.faults = ActuatorFaults(self.q)
         self.set_faults([s for s in scenario.faults if int(s['agent']) == self.agent_id])
         # The allocator is told the fault state the agent is told (the same object,
         # refilled by set_faults): the known loss of each actuator, P(t) of seed 002.
@@ -130,8 +153,6 @@ class AgentCore:
         self.allocator = lookup('allocator', alloc.kind, 'allocator.type').build(
             alloc.settings, AllocatorContext(self.dt, self.faults.known_loss))
         self._alloc_names = tuple(getattr(self.allocator, 'telemetry_names', ()))
-        self.disturbance = (scenario.disturbance[self.index]
-                            if scenario.disturbance is not None else None)
         # The receiver owns the link model of every possible in-neighbour (DESIGN.md:
         # delay measured from the sender's stamp, loss, hold-last): the agents that send to
         # it in some mode; no other agent's samples can ever be used.
@@ -148,6 +169,7 @@ class AgentCore:
         self._u_prev = np.zeros(self.q)
         self._labels: dict[tuple, list] = {}
         self.tick = 0
+        self._fresh = False     # the next tick re-initialises the observer (rejoin)
 
     # ----------------------------------------------------------------- inputs
     def set_mode(self, mode: int) -> None:
@@ -161,11 +183,7 @@ class AgentCore:
 
     def set_faults(self, specs) -> None:
         """Replace this agent's actuator faults by ``specs`` (validated fault specs)."""
-        faults = []
-        for spec in specs:
-            _, channel, fault = fault_from_spec(spec, self.q, seed=self.scenario.seed)
-            faults.append((channel, fault))
-        self.faults.replace(faults)
+        replace_faults(self.faults, specs, self.q, self.scenario.seed)
 
     def _payload_maps(self) -> dict:
         """
@@ -252,20 +270,59 @@ class AgentCore:
         for any other sender or without an interaction. No link model applies: this is
         the physics, not the communication network (``msg_schemas/physics_state.yaml``).
         """
-        if self.physics is None:
+        if self.vehicle is None:
             return False
-        return self.physics.offer(int(sender), float(stamp), np.asarray(x, dtype=float))
+        return self.vehicle.offer_state(sender, stamp, x)
 
     # ------------------------------------------------------------------- step
     def step(self) -> StepResult:
-        """Run one control period and advance the plant by ``dt``."""
+        """Run one control period and advance the own vehicle by ``dt``."""
+        y = self.vehicle.output()
+        x = self.vehicle.x.copy()
+        decision = self.decide(y)
+        act = self.vehicle.actuate(decision.u_cmd, decision.bypass)
+        names, values = self.telemetry(decision, x, act.u_cmd, act.u, act.xi)
+        return StepResult(decision.tick, decision.t, decision.payload, names, values,
+                          self.plant.x.copy())
+
+    def rejoin(self, tick: int) -> None:
+        """
+        Start at ``tick`` of a run in progress: a restarted agent (issue 13, item 8).
+
+        The next :meth:`decide` re-initialises the observer from its measurement (the
+        least-squares state of ``y = C_y x``, fault estimate 0) instead of updating it;
+        the own payload history starts empty, so the neighbour terms resume once a
+        neighbour's sample is stamped after the rejoin (at most the link's delay bound).
+        """
+        self.tick = int(tick)
+        self._history[:] = np.nan
+        self._u_prev = np.zeros(self.q)
+        self._fresh = True
+
+    def decide(self, y: np.ndarray, u_applied: np.ndarray | None = None) -> Decision:
+        """
+        Run the controller's half of tick k on measurement ``y_k``: the command for t_k.
+
+        Inbox, observer update, controller, allocation (the vehicle half is
+        :meth:`VehicleCore.actuate <ft_formation.core.vehicle_core.VehicleCore.actuate>`).
+        ``u_applied`` is the command the vehicle reports it used over the last period
+        (a vehicle apart that held an old command because this one came late); the
+        observer's update takes it instead of the command this agent sent, so that a
+        hold is not read as an actuator fault.
+        """
+        if u_applied is not None:
+            self._u_prev = np.asarray(u_applied, dtype=float)
         k = self.tick
         t = k * self.dt
-        y = self.plant.output()
         for j in self._idle:
             self.links[j].advance(t)
         samples = [(j, a_ij, self.links[j].latest(t)) for j, a_ij in self._active]
-        if k > 0:
+        if self._fresh:
+            self._fresh = False
+            x0, *_ = np.linalg.lstsq(np.asarray(self.kind.model.Cy, dtype=float),
+                                     np.asarray(y, dtype=float), rcond=None)
+            self.observer.reset(x0)
+        elif k > 0:
             if self.obs_size:
                 self.observer.update(self._u_prev, y, neighbours=self._observer_inbox(samples))
             else:
@@ -294,26 +351,19 @@ class AgentCore:
                 theirs[dst] = sample.payload[src]
             consensus.append(NeighbourSample(a_ij, own, theirs, j, sample.stamp))
             used[j + 1] = sample.stamp
-        x = self.plant.x.copy()
-        xi_phys = self._interaction_term(k, x)
         coupling = self.controller.coupling
         v, bypass = self.controller.command(inp, consensus)
         u_cmd = self.allocator.allocate(v, t)
-        u = self.faults.apply(u_cmd, t)
         if bypass is not None:
             # A part of the command that passes beside the actuator faults (the tracker's
             # literal reading of Eq. (7) for psi_i).
             bypass = self.allocator.allocate(bypass, t)
-            u_cmd = u_cmd + bypass
-            u = u + bypass
         self.controller.advance(inp, consensus)
-        w = self.disturbance(t) if self.disturbance is not None else None
-        self.plant.step(u, w, xi=xi_phys if self.physics is not None else None)
-        self._u_prev = u_cmd
+        self._u_prev = u_cmd if bypass is None else u_cmd + bypass
         self.tick = k + 1
-        names, values = self._telemetry(k, x, x_hat, inp.h, inp.r, u_cmd, u, f_hat, coupling,
-                                        xi_phys, used)
-        return StepResult(k, t, payload, names, values, self.plant.x.copy())
+        alloc = self.allocator.telemetry() if self._alloc_names else ()
+        return Decision(k, t, self.mode, payload, u_cmd, bypass, x_hat, f_hat, inp.h, inp.r,
+                        coupling, used, alloc)
 
     def _observer_inbox(self, samples) -> list:
         """Return ``(a_ij, stamp, observer part or None)`` per neighbour sample in use."""
@@ -328,12 +378,6 @@ class AgentCore:
             out.append((a_ij, sample.stamp, part))
         return out
 
-    def _interaction_term(self, k: int, x: np.ndarray) -> np.ndarray:
-        """Return the interaction term ``xi_i`` (``core/interaction.py``) at tick k."""
-        if self.physics is None:
-            return np.zeros(self.n)
-        return self.interaction.term(self.index, x, self.physics.states_at(k))
-
     def _own_xi(self, stamp: float):
         """Return this agent's own payload at a neighbour's stamp (tick-aligned), or None."""
         k = int(round(stamp / self.dt))
@@ -342,15 +386,25 @@ class AgentCore:
         value = self._history[k % self._history_len]
         return None if np.isnan(value[0]) else value
 
-    def _telemetry(self, k, x, x_hat, h, r, u_cmd, u, f_hat, coupling, xi_phys, used):
-        neighbours = tuple(used)
+    def telemetry(self, d: Decision, x, u_cmd, u, xi) -> tuple[list, np.ndarray]:
+        """
+        Return the labelled telemetry of tick ``d.tick`` (``msg_schemas/agent_telemetry``).
+
+        ``x`` (the true state before the step), ``u`` (the applied input) and ``xi`` (the
+        interaction term) are the vehicle's; None for one that does not report them
+        (a real vehicle): they are NaN then.
+        """
+        neighbours = tuple(d.used)
         names = self._labels.get(neighbours)
         if names is None:  # one label list per neighbour set, not one per period
             names = self._labels[neighbours] = schemas.labels(
                 'agent_telemetry', {'n': self.n, 'q': self.q, 'allocator': self._alloc_names},
                 neighbours)
-        alloc = self.allocator.telemetry() if self._alloc_names else ()
+        nan_n, nan_q = np.full(self.n, np.nan), np.full(self.q, np.nan)
+        x = nan_n if x is None else x
+        u = nan_q if u is None else u
+        xi = nan_n if xi is None else xi
         values = np.concatenate([
-            [k, self.mode + 1], x, x_hat, h, r, u_cmd, u, u - u_cmd, f_hat, [coupling],
-            xi_phys, alloc, list(used.values())])
+            [d.tick, d.mode + 1], x, d.x_hat, d.h, d.r, u_cmd, u, u - u_cmd, d.f_hat,
+            [d.coupling], xi, d.alloc, list(d.used.values())])
         return names, values

@@ -35,7 +35,13 @@ from ft_formation.ros.common import (
     RunClock, seconds_to_stamp, str_param)
 from ft_formation.ros.inputs import AgentInputs
 from ft_formation.ros.qos import message_class, qos_for
+from ft_formation.ros.remote_vehicle import RemoteVehicle
 from rclpy.node import Node
+
+#: Where an agent's vehicle is: simulated in the agent node, or reached over topics.
+VEHICLE_MODES = ('internal', 'topic')
+#: Timer period (s) of an agent whose vehicle is reached over topics (event-driven ticks).
+REMOTE_TIMER = 0.1
 
 
 class TickTiming:
@@ -93,7 +99,15 @@ class AgentNode(Node):
         if not 1 <= self.agent_id <= self.scenario.n_agents:
             raise ConfigError('agent_id', f'must be in 1..{self.scenario.n_agents}, got '
                               f'{self.agent_id}', file='--ros-args')
-        self.core = AgentCore(self.scenario, self.agent_id - 1)
+        # Where the vehicle is (issue 13, item 8): simulated here ('internal'), or apart
+        # ('topic': a vehicles node, a simulator or a real vehicle's driver), reached
+        # through /agent_<i>/vehicle/state and /agent_<i>/vehicle/command.
+        self.vehicle_mode = str_param(self, 'vehicle', 'internal')
+        if self.vehicle_mode not in VEHICLE_MODES:
+            raise ConfigError('vehicle', f'must be one of {VEHICLE_MODES}, got '
+                              f'{self.vehicle_mode!r}', file='--ros-args')
+        self.core = AgentCore(self.scenario, self.agent_id - 1,
+                              own_vehicle=self.vehicle_mode == 'internal')
         # Telemetry every K-th tick (issue 12): the recording's rate, not the control's.
         self.telemetry_every = int_param(self, 'telemetry_every', 1)
         if self.telemetry_every < 1:
@@ -133,13 +147,19 @@ class AgentNode(Node):
                     lambda msg, j=j + 1: self.inputs.on_physics(j, msg),
                     qos_for('physics_state'))
         self._messages()
+        self.remote = None
+        if self.vehicle_mode == 'topic':
+            self.remote = RemoteVehicle(self)
         self.create_subscription(message_class('fault_state'),
                                  schemas.topic('fault_state', self.agent_id),
                                  self.inputs.on_fault_state, qos_for('fault_state'))
         # Tick faster than the control rate and catch up on the run clock, so the plant's
         # time stays locked to the shared clock even when a callback is late.
+        # With the vehicle over topics the ticks run as measurements arrive; the timer
+        # only catches up what a burst left (RemoteVehicle), so it can be slow.
         if own_timer:
-            self.create_timer(self.scenario.dt / 4.0, self._on_timer)
+            period = self.scenario.dt / 4.0 if self.remote is None else REMOTE_TIMER
+            self.create_timer(max(period, self.scenario.dt / 4.0), self._on_timer)
         self.get_logger().info(
             f'agent {self.agent_id}/{self.scenario.n_agents} of {self.scenario.name!r} ready: '
             f'type {self.core.kind.name}, observer {self.core.kind.observer.kind}, '
@@ -150,6 +170,9 @@ class AgentNode(Node):
     def _on_timer(self) -> None:
         t_now = self.clock.t()
         if t_now is None or t_now < 0.0:
+            return
+        if self.remote is not None:
+            self.remote.run_ticks(t_now)
             return
         burst = 0
         while self.core.tick < self._n_ticks and self.core.tick * self.scenario.dt <= t_now:
@@ -178,18 +201,27 @@ class AgentNode(Node):
             seconds_to_stamp(stamp + self.scenario.dt, phys.header.stamp)
             phys.position = result.state_after.tolist()
             self._pub_phys.publish(phys)
+        self.publish_output(result.t, result.output)
+        self.publish_telemetry(result.tick, result.t, result.telemetry_names,
+                               result.telemetry_values)
+
+    def publish_output(self, t: float, payload) -> None:
+        """Publish what neighbours get at scenario time ``t``."""
         out = self._msg_out
-        seconds_to_stamp(stamp, out.header.stamp)
-        out.position = result.output.tolist()
+        seconds_to_stamp(self.clock.start_time + t, out.header.stamp)
+        out.position = payload.tolist()
         self._pub_out.publish(out)
-        if result.tick % self.telemetry_every:
+
+    def publish_telemetry(self, tick: int, t: float, names, values) -> None:
+        """Publish tick ``tick``'s telemetry (every ``telemetry_every``-th tick)."""
+        if tick % self.telemetry_every:
             return
         tel = self._msg_tel
-        tel.header.stamp = out.header.stamp
-        if result.telemetry_names is not self._tel_names:   # a new neighbour set
-            self._tel_names = result.telemetry_names
-            tel.name = list(result.telemetry_names)
-        tel.position = result.telemetry_values.tolist()
+        seconds_to_stamp(self.clock.start_time + t, tel.header.stamp)
+        if names is not self._tel_names:   # a new neighbour set
+            self._tel_names = names
+            tel.name = list(names)
+        tel.position = values.tolist()
         self._pub_tel.publish(tel)
 
     def _messages(self) -> None:
@@ -207,6 +239,8 @@ class AgentNode(Node):
 
     def _link_values(self) -> dict:
         values = self.timing.values()
+        if self.remote is not None:
+            values.update(self.remote.values())
         if self.clock.origin_refused:
             values['clock.origin_refused'] = self.clock.origin_refused
         for j, link in self.core.links.items():
@@ -224,10 +258,7 @@ class AgentNode(Node):
 
     def close(self) -> None:
         """Publish the final counters before the node goes away."""
-        try:
-            self.diagnostics.publish()
-        except Exception:  # noqa: BLE001 - shutting down; the context may be gone
-            pass
+        self.diagnostics.publish_last()
 
 
 def make_agents():
@@ -270,7 +301,7 @@ def make_agents():
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run ft_formation agent``."""
-    return run_node(make_agents, args)
+    return run_node(make_agents, args, executor='events')
 
 
 if __name__ == '__main__':

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 
@@ -186,6 +187,13 @@ class Diagnostics:
         self._node.get_logger().warning(f'dropped ({reason}): {detail}',
                                         throttle_duration_sec=2.0)
 
+    def publish_last(self) -> None:
+        """Publish the final counters at shutdown; a context already gone is no error."""
+        try:
+            self.publish()
+        except Exception:  # noqa: BLE001 - shutting down; the context may be gone
+            pass
+
     def publish(self) -> None:
         """Publish the current counters (and the ``extra()`` key-values)."""
         msg = DiagnosticArray()
@@ -204,12 +212,40 @@ class Diagnostics:
         self._pub.publish(msg)
 
 
-def run_node(factory, args=None) -> int:
+def make_executor(kind: str = 'single'):
+    """
+    Return the executor the nodes of a process spin in.
+
+    rclpy's ``SingleThreadedExecutor`` rebuilds its wait set in Python on every
+    ``spin_once``: about a millisecond per callback here, so an agent's 200 Hz timer and
+    its subscriptions cost a fifth of a core before any control work (issue 12). The
+    events executor (``rclpy.experimental``, in Jazzy since rclpy 7.1.4) dispatches from
+    C++: the agent and vehicles nodes ask for it (``kind='events'``), and get the classic
+    one from an rclpy without it. The other nodes keep the classic one: under the events
+    executor the recorder's SIGINT test failed (the recorder ran on to its duration;
+    SIGTERM worked), a cause not found yet. ``FT_EXECUTOR=single`` or ``events``
+    overrides the choice for every node.
+    """
+    choice = os.environ.get('FT_EXECUTOR', kind)
+    if choice not in ('events', 'single'):
+        raise ConfigError('FT_EXECUTOR', f"must be 'events' or 'single', got {choice!r}",
+                          file='environment')
+    if choice == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            return SingleThreadedExecutor()
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def run_node(factory, args=None, executor: str = 'single') -> int:
     """
     Create the node(s) with ``factory()`` and spin them until SIGINT or SIGTERM.
 
     ``factory`` returns one node or a list of nodes (several agents in one process, all
-    spun by one executor); the run ends when every node is ``finished``.
+    spun by one executor, ``executor``: :func:`make_executor`); the run ends when every
+    node is ``finished``.
 
     rclpy's own signal handlers are disabled: they invalidate the context while a
     callback may still be publishing. Here a signal only sets a flag; the loop then ends,
@@ -229,11 +265,11 @@ def run_node(factory, args=None) -> int:
     try:
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
-        executor = SingleThreadedExecutor()
+        spinner = make_executor(executor)
         for node in nodes:
-            executor.add_node(node)
+            spinner.add_node(node)
         while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+            spinner.spin_once(timeout_sec=0.05)
             if all(getattr(node, 'finished', False) for node in nodes):
                 break
         if stop:

@@ -84,6 +84,48 @@ def parse_topology(text: str, need_mode: bool = True) -> dict:
     return data
 
 
+def apply_fault_state(msg, agent_id: int, set_faults, drop) -> int | None:
+    """
+    Check a ``/agent_<i>/fault_state`` message and hand its specs to ``set_faults``.
+
+    Parameters
+    ----------
+    msg : object
+        The ``std_msgs/String`` (its ``data``: ``msg_schemas/fault_state.yaml``).
+    agent_id : int
+        The 1-based agent the message must be for.
+    set_faults : callable
+        ``set_faults(specs)``: the agent's (or its vehicle's) fault setter; a spec it
+        rejects (ValueError, KeyError, TypeError) is a malformed message.
+    drop : callable
+        ``drop(reason, detail)`` for a message that is not applied.
+
+    Returns
+    -------
+    int or None
+        The state's revision when applied, None when dropped.
+
+    """
+    try:
+        data = json.loads(msg.data)
+        if not isinstance(data, dict):
+            raise TypeError(f'a JSON {type(data).__name__}, not an object')
+        if _integer(data, 'agent') != int(agent_id):
+            raise ValueError(f"agent {data['agent']} is not {agent_id}")
+        revision = _integer(data, 'revision', 0)
+        faults = data['faults']
+        if not isinstance(faults, list):
+            raise TypeError(f'faults is a {type(faults).__name__}, not a list')
+        set_faults(faults)
+    except RecursionError:
+        drop('malformed', 'fault state: JSON nested too deeply')
+        return None
+    except (ValueError, KeyError, TypeError) as err:
+        drop('malformed', f'fault state: {err}')
+        return None
+    return revision
+
+
 class AgentInputs:
     """
     The inputs of one agent node: checked against the schemas, then given to its core.
@@ -152,25 +194,10 @@ class AgentInputs:
 
     def on_fault_state(self, msg) -> None:
         """Apply ``/agent_<i>/fault_state`` (JSON fault specs); drop what is malformed."""
-        try:
-            data = json.loads(msg.data)
-            if not isinstance(data, dict):
-                raise TypeError(f'a JSON {type(data).__name__}, not an object')
-            if _integer(data, 'agent') != self.agent_id:
-                raise ValueError(f"agent {data['agent']} is not {self.agent_id}")
-            revision = _integer(data, 'revision', 0)
-            faults = data['faults']
-            if not isinstance(faults, list):
-                raise TypeError(f'faults is a {type(faults).__name__}, not a list')
-            self.core.set_faults(faults)
-        except RecursionError:
-            self.drop('malformed', 'fault state: JSON nested too deeply')
-            return
-        except (ValueError, KeyError, TypeError) as err:
-            self.drop('malformed', f'fault state: {err}')
-            return
-        self.fault_revision = revision
-        self.log(f'fault state revision {revision}: {len(faults)} faults')
+        revision = apply_fault_state(msg, self.agent_id, self.core.set_faults, self.drop)
+        if revision is not None:
+            self.fault_revision = revision
+            self.log(f'fault state revision {revision}')
 
     def validated(self, sender: int, msg, names: list, prefix: str, what: str):
         """
