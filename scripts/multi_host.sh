@@ -85,6 +85,16 @@ cleanup() {
         kill -KILL "$pid" 2>/dev/null || true
         wait "$pid" 2>/dev/null || true
     done
+    # Whatever still runs inside a host (the agent behind the netns/unshare wrappers,
+    # which $b_pid need not be) goes with it: found leaking, loading later tests.
+    local host
+    for host in "$host_a" "$host_b"; do
+        ip netns pids "$host" 2>/dev/null | xargs -r kill -INT 2>/dev/null || true
+    done
+    sleep 0.5
+    for host in "$host_a" "$host_b"; do
+        ip netns pids "$host" 2>/dev/null | xargs -r kill -KILL 2>/dev/null || true
+    done
     ip netns del "$host_a" 2>/dev/null || true
     ip netns del "$host_b" 2>/dev/null || true
 }
