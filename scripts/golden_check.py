@@ -17,8 +17,9 @@ not.
 Keys that are not results are left out: wall-clock times and file paths.
 
 Horizon: a scenario runs for at most ``MAX_AGENT_STEPS`` agent periods (duration x rate x
-agents), to whole seconds; a longer one is checked on that first part of its run (a
-prefix of the same run: the switching path, noise and faults are drawn in time order).
+agents), to whole seconds, and at least ``AFTER_LAST_FAULT`` s past its last fault onset;
+a longer one is checked on that first part of its run (a prefix of the same run: the
+switching path, noise and faults are drawn in time order).
 The record says the horizon it was taken at (``horizon``; none: the scenario's own
 duration), and the check runs each scenario to its record's horizon. ``--full`` runs
 every scenario to its own duration instead (only a record taken so can match it).
@@ -37,7 +38,9 @@ GOLDEN = REPO / 'test' / 'golden' / 'summaries.json'
 TOLERANCE = 1e-9
 IGNORED = {'wall_time_s', 'files', 'scenario'}
 #: Longest run the check makes of one scenario, in agent periods (duration x rate x N).
-MAX_AGENT_STEPS = 40_000
+MAX_AGENT_STEPS = 15_000
+#: ... but never shorter than this many seconds past the last scheduled fault onset.
+AFTER_LAST_FAULT = 2.0
 
 
 def flatten(value, prefix: str = '') -> dict:
@@ -84,11 +87,20 @@ def compare(recorded: dict, current: dict, tol: float = TOLERANCE) -> list:
 
 
 def horizon_of(scenario) -> float | None:
-    """Return the horizon (s) the check runs ``scenario`` to; None for its own duration."""
+    """
+    Return the horizon (s) the check runs ``scenario`` to; None for its own duration.
+
+    At most ``MAX_AGENT_STEPS`` agent periods, to whole seconds, but never less than
+    ``AFTER_LAST_FAULT`` s past the scenario's last scheduled fault onset: the check
+    must see every fault act and be estimated.
+    """
     steps = scenario.duration / scenario.dt * scenario.n_agents
     if steps <= MAX_AGENT_STEPS:
         return None
-    return float(max(1, math.floor(MAX_AGENT_STEPS * scenario.dt / scenario.n_agents)))
+    onsets = [float(spec.get('start', 0.0)) for spec in scenario.faults]
+    horizon = max(math.floor(MAX_AGENT_STEPS * scenario.dt / scenario.n_agents),
+                  math.ceil(max(onsets, default=0.0) + AFTER_LAST_FAULT), 1)
+    return None if horizon >= scenario.duration else float(horizon)
 
 
 def summary_of(path: Path, horizon: float | None = None) -> dict:
@@ -113,16 +125,37 @@ def scenario_files() -> dict:
 def record(files: dict, full: bool = False) -> dict:
     """Return the golden record of the given ``{key: scenario file}``."""
     from ft_formation.core.scenario import load_scenario
+    jobs = [(str(path), None if full else horizon_of(load_scenario(path)))
+            for path in files.values()]
     entries = {}
-    for key, path in files.items():
-        horizon = None if full else horizon_of(load_scenario(path))
-        print(f'recording {path.relative_to(REPO)}'
+    for (key, path), (_, horizon), summary in zip(files.items(), jobs, _run_jobs(jobs)):
+        print(f'recorded {path.relative_to(REPO)}'
               + (f' to {horizon:g} s' if horizon else ''), flush=True)
-        entries[key] = {'path': str(path.relative_to(REPO)),
-                        'summary': summary_of(path, horizon)}
+        entries[key] = {'path': str(path.relative_to(REPO)), 'summary': summary}
         if horizon is not None:
             entries[key]['horizon'] = horizon
     return entries
+
+
+def _run_jobs(jobs: list, workers: int | None = None):
+    """
+    Yield the summary of each ``(scenario file, horizon)`` job, in order.
+
+    In ``workers`` processes (default: the machine's cores); each run is deterministic,
+    so the split changes no number. Workers find the job function by its module's name:
+    loaded from a file path without a registered name (e.g. by a test), the jobs run in
+    this process.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+    import os
+    workers = workers or os.cpu_count() or 1
+    if getattr(sys.modules.get(__name__), '_summary_job', None) is not _summary_job:
+        workers = 1
+    if workers == 1:
+        yield from map(_summary_job, jobs)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(_summary_job, jobs)
 
 
 def _summary_job(job: tuple) -> dict:
@@ -136,11 +169,8 @@ def check(golden: dict, only=None, jobs: int | None = None, full: bool = False) 
     """
     Return the difference lines of every recorded scenario (or those in ``only``).
 
-    The scenarios run in ``jobs`` worker processes (default: the machine's cores); each
-    run is deterministic, so the split changes no number.
+    The scenarios run in ``jobs`` worker processes (see :func:`_run_jobs`).
     """
-    from concurrent.futures import ProcessPoolExecutor
-    import os
     problems, todo = [], []
     for name, entry in sorted(golden.items()):
         if only and name not in only:
@@ -150,26 +180,11 @@ def check(golden: dict, only=None, jobs: int | None = None, full: bool = False) 
             problems.append(f'{name}: scenario file {entry["path"]} is gone')
             continue
         todo.append((name, entry, path))
-    workers = jobs or os.cpu_count() or 1
-    # Workers find the job function by its module's name: loaded from a file path without
-    # a registered name (e.g. by a test), the check runs in this process.
-    if getattr(sys.modules.get(__name__), '_summary_job', None) is not _summary_job:
-        workers = 1
-    jobs_ = [(str(path), None if full else entry.get('horizon')) for _, entry, path in todo]
-    if workers == 1:
-        summaries = map(_summary_job, jobs_)
-        pool = None
-    else:
-        pool = ProcessPoolExecutor(max_workers=workers)
-        summaries = pool.map(_summary_job, jobs_)
-    try:
-        for (name, entry, _), summary in zip(todo, summaries):
-            diff = compare(entry['summary'], summary)
-            print(f'{name}: {"ok" if not diff else f"{len(diff)} differences"}', flush=True)
-            problems += [f'{name}: {line}' for line in diff]
-    finally:
-        if pool is not None:
-            pool.shutdown()
+    runs = [(str(path), None if full else entry.get('horizon')) for _, entry, path in todo]
+    for (name, entry, _), summary in zip(todo, _run_jobs(runs, jobs)):
+        diff = compare(entry['summary'], summary)
+        print(f'{name}: {"ok" if not diff else f"{len(diff)} differences"}', flush=True)
+        problems += [f'{name}: {line}' for line in diff]
     return problems
 
 

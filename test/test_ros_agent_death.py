@@ -23,6 +23,8 @@ REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'params' / 'default.yaml'
 DURATION = 12.0
 KILL_AT = 4.0          # s after the topology manager's t = 0 (start delay 4 s)
+#: Seconds after a restarted manager is up by which every agent has heard it (DDS).
+DISCOVERY = 2.0
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -130,15 +132,20 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
     scenario = with_duration(load_scenario(SCENARIO), DURATION)
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     # The mode every agent ran in is the offline path's (up to a tick at a switch), but
-    # while no manager runs (kill to restart + 1 s) no switch is announced: left out.
+    # while no manager runs no switch is announced: from the kill until the new manager
+    # is up plus DISCOVERY s (an agent hears it once DDS has matched the new process:
+    # up to 1.8 s seen here on two cores), left out.
     log = (out / 'logs' / 'topology_manager.log').read_text()
-    back = -float(log.rsplit('run starts in ', 1)[1].split(' s')[0]) + 1.0
-    assert log.count('run starts in') == 2 and back > killed
+    up = -float(log.rsplit('run starts in ', 1)[1].split(' s')[0])
+    assert log.count('run starts in') == 2 and up > killed
     path = switching_path(scenario)
     expected = np.array([path.mode_at(t) + 1 for t in ros.t])
-    seen = np.isfinite(ros.x[:, :, 0]) & ((ros.t < killed) | (ros.t > back))
+    known = np.isfinite(ros.x[:, :, 0])
+    wrong = known & (ros.mode != expected[None, :]) & (ros.t > up)
+    heard = [ros.t[wrong[i]].max() - up if wrong[i].any() else 0.0 for i in range(6)]
+    seen = known & ((ros.t < killed) | (ros.t > up + DISCOVERY))
     agree = [(ros.mode[i, seen[i]] == expected[seen[i]]).mean() for i in range(6)]
-    assert min(agree) > 0.98, agree
+    assert min(agree) > 0.98, (agree, 'last wrong mode, s after the manager was up:', heard)
     # The live fault survives the injector's restart: agent 6 channel 1 at half effect.
     end = seen[5] & (ros.t > DURATION - 2.0)
     ratio = ros.u[5, end, 0] / ros.u_cmd[5, end, 0]

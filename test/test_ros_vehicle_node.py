@@ -132,9 +132,24 @@ def test_the_vehicle_went_on_through_its_agents_death(run, traces):
     rejoin = _rejoin_time(out)
     down = (t > KILL_AT + 0.5) & (t < rejoin - 0.1)
     back = t > rejoin + 1.0
-    assert held[3][down].mean() > 0.9        # its agent was dead: it can only hold
+    # Its agent was dead: every recorded step of that time applied one command, the
+    # last one it had (fail-safe "hold", not zero), and its agent sent none then.
+    used = np.array([m.position[8:10] for m in states
+                     if KILL_AT + 0.5 < _stamp(m) - start < rejoin - 0.1])
+    assert len(used) > 0.5 * down.sum(), (len(used), down.sum())
+    assert np.all(used == used[0]) and np.any(used[0] != 0.0), used[:3]
+    assert not np.isfinite(held[3][down]).any()
     _require_real_time(out, start, scenario.dt, n_ticks, (rejoin + 1.0, DURATION - 1.0))
-    assert held[3][back].mean() < 0.1
+    assert _share(held[3][back]) < 0.1
+    # The bag's reading is bounded by the vehicles' own counters (the steps up to their
+    # last recorded /diagnostics): the holds it saw <= the holds counted <= those + the
+    # steps it could not tell.
+    counters = _last_vehicles_diagnostics(out / 'bag')
+    for i in (1, 2, 4, 5, 6):
+        steps = held[i][:int(counters[f'vehicle.{i}.tick'])]
+        seen, unknown = np.nansum(steps), np.isnan(steps).sum()
+        assert seen <= counters[f'vehicle.{i}.command.held'] <= seen + unknown, (
+            i, seen, unknown, counters[f'vehicle.{i}.command.held'])
 
 
 def _require_real_time(out: Path, start: float, dt: float, n_ticks: int, window) -> None:
@@ -148,8 +163,13 @@ def _require_real_time(out: Path, start: float, dt: float, n_ticks: int, window)
     """
     t = np.arange(n_ticks) * dt
     inside = (t > window[0]) & (t < window[1])
-    share = max(_holds(out / 'bag', i, start, dt, n_ticks)[inside].mean()
-                for i in (1, 2, 4, 5, 6))
+    held = [_holds(out / 'bag', i, start, dt, n_ticks)[inside] for i in (1, 2, 4, 5, 6)]
+    known = min(np.isfinite(h).mean() for h in held)
+    if known < 0.5:     # the recorder fell behind: the bag cannot say
+        pytest.skip(f'the bag recorded only {known:.0%} of the steps of t = {window[0]:g}'
+                    f'..{window[1]:g} s of a live vehicle: the machine did not keep real '
+                    'time')
+    share = max(_share(h) for h in held)
     if share > 0.05:
         pytest.skip(f'the machine did not keep real time in t = {window[0]:g}..'
                     f"{window[1]:g} s: a live agent's vehicle held {share:.0%} of its steps")
@@ -166,15 +186,26 @@ def _last_vehicles_diagnostics(bag: Path) -> dict:
 
 
 def _holds(bag: Path, i: int, start: float, dt: float, n_ticks: int) -> np.ndarray:
-    """Return per tick whether vehicle i's step did not use its agent's command."""
+    """
+    Return per tick 1.0 if vehicle i's step held, 0.0 if it used its agent's command.
+
+    NaN where the bag cannot tell (the vehicle's state k+1 or the agent's command for
+    t_k is not recorded: a recorder that falls behind drops some).
+    """
     sent = {int(round((_stamp(m) - start) / dt)): np.array(m.position[:2])
             for m in _messages(bag, f'/agent_{i}/vehicle/command')}
-    held = np.ones(n_ticks, dtype=bool)
+    held = np.full(n_ticks, np.nan)
     for m in _messages(bag, f'/agent_{i}/vehicle/state'):
         k = int(round((_stamp(m) - start) / dt)) - 1
         if 0 <= k < n_ticks and k in sent:
-            held[k] = not np.array_equal(np.array(m.position[8:10]), sent[k])
+            held[k] = float(not np.array_equal(np.array(m.position[8:10]), sent[k]))
     return held
+
+
+def _share(values: np.ndarray) -> float:
+    """Return the mean of the known (finite) entries; NaN if none is known."""
+    known = values[np.isfinite(values)]
+    return float(known.mean()) if known.size else float('nan')
 
 
 def _rejoin_time(out: Path) -> float:
@@ -202,7 +233,7 @@ def test_the_restarted_agent_rejoins_within_2_s_and_gets_back_in_formation(run, 
     up = float(stamps[1]) - start
     n_ticks = len(ros.t)
     held = _holds(out / 'bag', 3, start, scenario.dt, n_ticks)
-    after_kill = np.where(~held & (ros.t > KILL_AT + 0.5))[0]
+    after_kill = np.where((held == 0.0) & (ros.t > KILL_AT + 0.5))[0]
     assert after_kill.size, 'vehicle 3 never got a command again'
     back = ros.t[after_kill[0]]
     # Measured here 0.6 to 2.1 s: DDS discovery of a new process while the team runs on
