@@ -236,10 +236,11 @@ def test_the_restarted_agent_rejoins_within_2_s_and_gets_back_in_formation(run, 
     after_kill = np.where((held == 0.0) & (ros.t > KILL_AT + 0.5))[0]
     assert after_kill.size, 'vehicle 3 never got a command again'
     back = ros.t[after_kill[0]]
-    # Measured here 0.6 to 2.1 s: DDS discovery of a new process while the team runs on
-    # two cores. The issue asks 2 s; the bound leaves room for a loaded machine.
-    # ``back`` is the tick's stamp: its command may come up to hold_after later.
-    assert KILL_AT < up - 0.25 < back <= up + 3.0, (up, back)
+    # Measured here -0.2 to 2.1 s (DDS discovery of a new process while the team runs
+    # on two cores); the issue asks 2 s, and a run that did not keep real time has
+    # skipped above. ``back`` is the tick's stamp: the vehicle may lag the clock by up
+    # to hold_after (its command came then), so it can be a little before ``up``.
+    assert KILL_AT < up - 0.25 < back <= up + 2.0, (up, back)
     assert _rejoin_time(out) <= back
     assert back < DURATION - 4.0
     err = np.linalg.norm(ros.error, axis=2)

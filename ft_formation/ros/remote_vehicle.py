@@ -16,6 +16,12 @@ when this agent's came late), and tick k's telemetry
 goes out when that message arrives; from a vehicle that sends ``y`` only, the true
 state and the applied input are NaN there.
 
+Stale ticks: a vehicle publishes ``y_k+1`` only once it has stepped period k, so when
+an agent that fell behind runs tick k while ``y_k+1`` is already here, its command for
+t_k can only come late: it is not sent (``vehicle.stale`` counts such ticks; the
+observer, the controller and the outputs still run them, in order). An agent catching
+up so spends nothing on commands its vehicle would drop.
+
 Rejoin: when the first measurement an agent gets is for a later tick than its own (a
 restarted agent; or a gap, which a reliable local transport should not have), it starts
 at that tick (:meth:`~ft_formation.core.agent.AgentCore.rejoin`: the observer from the
@@ -54,7 +60,8 @@ class RemoteVehicle:
                                   node.diagnostics.drop)
         self.measurements: dict[int, tuple] = {}
         self.pending = None      # (Decision, x_k or None) of the newest tick run
-        self.counts = {'received': 0, 'rejoins': 0, 'waiting': 0, 'late_state': 0}
+        self.counts = {'received': 0, 'rejoins': 0, 'waiting': 0, 'late_state': 0,
+                       'stale': 0}
         self._cmd_type = message_class('vehicle_command')
         self._pub_cmd = node.create_publisher(
             self._cmd_type, schemas.topic('vehicle_command', node.agent_id),
@@ -136,7 +143,10 @@ class RemoteVehicle:
                 node.diagnostics.drop('non_finite', f'step at t={t:.2f}: {err}')
                 core.tick = k + 1
                 continue
-            self._send(decision)
+            if k + 1 in self.measurements:   # the vehicle has stepped t_k already
+                self.counts['stale'] += 1
+            else:
+                self._send(decision)
             node.publish_output(decision.t, decision.payload)
             self.pending = (decision, None if truth is None else truth.x)
 
