@@ -15,6 +15,7 @@ import sys
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 import yaml
 
@@ -107,12 +108,7 @@ def test_the_plugin_runs_over_ros_as_offline(tmp_path):
     assert np.all(ros.coupling[recorded] == COUPLING)   # the plugin's law, in every agent
     off = simulate(scenario)
     window = ros.t > 2.0
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+    assert_rms_parity(ros.error, off.error, window)
     timing = json.loads((out / 'summary.json').read_text())['timing']
     assert set(timing['per_agent']) == {str(i) for i in range(1, 7)}
     assert timing['fell_behind'] == (timing['late_fraction'] > 0.01)

@@ -19,6 +19,7 @@ from ft_formation.core.run_trace import trace_layout
 from ft_formation.core.scenario import load_scenario, scenario_from_dict
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 import yaml
 
@@ -187,12 +188,6 @@ def test_the_mixed_team_over_ros_as_offline(tmp_path, scenario):
     assert used is not None and np.mean(np.isfinite(used)) > 0.9
     assert ros.links['1->4']['delivered'] > 0.9 * DURATION / scenario.dt * 0.9
     window = ros.t > 2.0
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[1:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    assert np.all(np.abs(rms(ros) - rms(short)) <= 0.10 * rms(short) + 0.02), (
-        rms(ros), rms(short))
+    assert_rms_parity(ros.error[1:], short.error[1:], window)
     # the spatial agents' z came through the bag at its place
     assert np.all(np.abs(ros.x[3:, -1, 4] - 4.0) < 0.05)

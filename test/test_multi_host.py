@@ -15,6 +15,7 @@ import subprocess
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -59,12 +60,7 @@ def test_a_team_split_over_two_hosts_is_the_same_run(tmp_path, discovery):
     assert links['delay_ok'], links
     off = simulate(scenario)
     window = ros.t > 2.0
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+    assert_rms_parity(ros.error, off.error, window)
 
 
 def test_the_script_refuses_bad_options():

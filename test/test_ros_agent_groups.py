@@ -17,6 +17,7 @@ import time
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -104,12 +105,7 @@ def test_a_grouped_run_is_the_same_run(tmp_path):
     assert np.all(present[:, 1::2] == False)                      # noqa: E712
     assert present[:, ::2].mean() > 0.98, present.mean(axis=1)
     window = ros.t > 2.0
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+    assert_rms_parity(ros.error, off.error, window)
 
 
 def test_the_run_script_refuses_a_bad_split(tmp_path):

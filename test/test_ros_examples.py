@@ -6,6 +6,7 @@ import subprocess
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 
 YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scenarios'
@@ -46,11 +47,8 @@ def test_ros_run_follows_the_offline_engine(example):
     """Per-agent RMS error after 0.5 s within 10 % + 0.02 of the offline engine's."""
     _, _, ros, off = example
     window = ros.t > 0.5
-
-    def rms(trace):
-        return np.sqrt(np.nanmean(np.linalg.norm(trace.error[:, window], axis=2) ** 2, axis=1))
     assert np.all(np.isfinite(ros.x[:, window, 0]))
-    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.02), (rms(ros), rms(off))
+    assert_rms_parity(ros.error, off.error, window)
 
 
 def test_example1_errors_converge_by_two_seconds(example):

@@ -10,6 +10,7 @@ import subprocess
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 
 
@@ -148,13 +149,7 @@ def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
     slightly. (Mode switches are announced ahead and agree tick for tick.)
     """
     window = ros_trace.t > 2.0
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    ros, off = rms(ros_trace), rms(offline_trace)
-    assert np.all(np.abs(ros - off) <= 0.10 * off + 0.02), (ros, off)
+    assert_rms_parity(ros_trace.error, offline_trace.error, window)
 
 
 def test_links_lost_about_the_configured_share(ros_trace, scenario):

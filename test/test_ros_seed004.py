@@ -17,6 +17,7 @@ import warnings
 from ft_formation.launch_util import isolated_ros_env
 from ft_formation.report.bag import last_agent_diagnostics
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 
 LIU2018 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/liu2018/scenarios'
@@ -136,12 +137,7 @@ def test_adaptive_coupling_recorded_and_close_to_offline(ros_trace, offline_trac
 def test_ros_run_matches_offline_engine(ros_trace, offline_trace):
     """Per-agent RMS state norm after 0.5 s within 10 % + 0.02 of the offline engine's."""
     window = ros_trace.t > 0.5
-
-    def rms(trace):
-        return np.sqrt(np.nanmean(np.linalg.norm(trace.error[:, window], axis=2) ** 2,
-                                  axis=1))
-    ros, off = rms(ros_trace), rms(offline_trace)
-    assert np.all(np.abs(ros - off) <= 0.10 * off + 0.02), (ros, off)
+    assert_rms_parity(ros_trace.error, offline_trace.error, window)
     fault = ros_trace.f_true[:, window]
     assert np.nanmax(np.abs(fault - offline_trace.f_true[:, window])) < 1e-9
 
@@ -184,10 +180,7 @@ def test_case1_verified_ros_run_matches_offline_engine(case1_traces):
     ros, off = case1_traces
     assert np.mean(np.all(np.isfinite(ros.x), axis=2)) >= 0.98
     window = ros.t > 0.5
-
-    def rms(trace):
-        return np.sqrt(np.nanmean(np.linalg.norm(trace.x[:, window], axis=2) ** 2, axis=1))
-    assert np.all(np.abs(rms(ros) - rms(off)) <= 0.10 * rms(off) + 0.002), (rms(ros), rms(off))
+    assert_rms_parity(ros.x, off.x, window, tol=0.002)
     assert np.nanmax(np.abs(ros.x - off.x)) < 0.01
     assert np.nanmax(np.abs(ros.f_true[:, window] - off.f_true[:, window])) < 1e-9
     assert np.allclose(ros.coupling[np.isfinite(ros.coupling)], 1.0)      # g = 1

@@ -32,6 +32,7 @@ import subprocess
 
 from ft_formation.launch_util import isolated_ros_env
 import numpy as np
+from parity import assert_rms_parity
 import pytest
 from test_ros_agent_death import _pid_of, _sleep_until_run_time
 
@@ -93,13 +94,7 @@ def test_before_the_kill_the_run_is_the_offline_engines(run, traces):
     scenario, ros, off = traces
     _require_real_time(run[0], run[1], scenario.dt, len(ros.t), (1.0, KILL_AT))
     window = (ros.t > 2.0) & (ros.t < KILL_AT)
-
-    def rms(trace):
-        err = np.linalg.norm(trace.error[:, window], axis=2)
-        return np.sqrt(np.nanmean(err ** 2, axis=1))
-
-    a, b = rms(ros), rms(off)
-    assert np.all(np.abs(a - b) <= 0.10 * b + 0.02), (a, b)
+    assert_rms_parity(ros.error, off.error, window)
 
 
 def test_the_vehicle_went_on_through_its_agents_death(run, traces):
