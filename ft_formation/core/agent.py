@@ -124,6 +124,9 @@ class AgentCore:
         self.observer = make_observer(obs.kind, model.A, model.B, model.Cy, self.dt,
                                       model=model, **obs.params)
         self.observer.reset(np.array(scenario.x0[self.index], dtype=float))
+        # Read once here: an observer may make its filter on first use (the ESO's
+        # filterpy import, ~1 s of CPU), which belongs to start-up, not the first tick.
+        _ = self.observer.x_hat
         # Offsets and reference live in the formation space; the methods see them on
         # this agent's own state entries (the same functions for a team of one type).
         self.offset = to_state(scenario.offsets[self.index], scenario.space, kind.components)

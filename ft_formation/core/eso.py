@@ -11,9 +11,9 @@ module does not import the slot, so the two do not import each other.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
-from filterpy.kalman import KalmanFilter
 from ft_formation.core.errors import GainError
 from ft_formation.core.plant import as_matrix, positive_number, zoh_discretise
 import numpy as np
@@ -163,15 +163,6 @@ class ExtendedStateObserver:
         self.P_prior = np.eye(na)
         self.P_post = np.eye(na)
         self.report = self.check()
-        kf = KalmanFilter(dim_x=na, dim_z=self.p, dim_u=self.q)
-        kf.F = self.Phi
-        kf.B = self.Gamma
-        kf.H = self.H
-        kf.Q = self.Q
-        kf.R = self.R
-        kf.K = self.K
-        kf.P = self.P_post.copy()
-        self.kf = kf
         self.reset(np.zeros(n))
 
     def check(self) -> dict[str, Any]:
@@ -254,8 +245,31 @@ class ExtendedStateObserver:
         f0 = np.zeros(self.q) if f0_hat is None else np.asarray(f0_hat, float).reshape(-1)
         if f0.size != self.q:
             raise ValueError(f'f0_hat must have {self.q} entries, got {f0.size}')
-        self.kf.x = np.concatenate([x0, f0]).reshape(-1, 1)
-        self.kf.P = self.P_post.copy()
+        self._start = np.concatenate([x0, f0]).reshape(-1, 1)
+        if 'kf' in self.__dict__:
+            self.kf.x = self._start.copy()
+            self.kf.P = self.P_post.copy()
+
+    @functools.cached_property
+    def kf(self):
+        """
+        Return the filterpy Kalman filter, made on first use.
+
+        Not made with the observer: ``filterpy.kalman`` imports ``scipy.stats`` (~1 s of
+        CPU, scipy#22510), and every node checks the scenario's observers when it loads
+        the scenario, but only the agents run them.
+        """
+        from filterpy.kalman import KalmanFilter
+        kf = KalmanFilter(dim_x=self.n + self.q, dim_z=self.p, dim_u=self.q)
+        kf.F = self.Phi
+        kf.B = self.Gamma
+        kf.H = self.H
+        kf.Q = self.Q
+        kf.R = self.R
+        kf.K = self.K
+        kf.x = self._start.copy()
+        kf.P = self.P_post.copy()
+        return kf
 
     def update(self, u_cmd: ArrayLike, y: ArrayLike) -> None:
         """

@@ -29,12 +29,12 @@ deterministic function of the generator's seed.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import functools
 import math
 import operator
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import stats
 
 __all__ = [
     'Deterministic', 'Exponential', 'FixedSchedule', 'Markov', 'SemiMarkov',
@@ -154,7 +154,35 @@ class _PathBuilder:
 
 
 # ----------------------------------------------------------------------- sojourn laws
-class Exponential:
+class _FrozenLaw:
+    """
+    A sojourn law's ``cdf`` and ``mean`` through its frozen scipy distribution.
+
+    The distribution is made on first use: ``import scipy.stats`` costs about 1 s of
+    CPU (it builds its docstrings, scipy#22510), and every node loads the scenario's
+    laws, but only the topology manager and the reports evaluate them (sampling uses
+    numpy's generator).
+    """
+
+    def _frozen(self, stats):
+        """Return the frozen ``scipy.stats`` distribution (``stats`` is the module)."""
+        raise NotImplementedError
+
+    @functools.cached_property
+    def _dist(self):
+        from scipy import stats
+        return self._frozen(stats)
+
+    def cdf(self, h: ArrayLike) -> np.ndarray:
+        """Return ``Pr{H <= h}``."""
+        return np.asarray(self._dist.cdf(h), dtype=float)
+
+    def mean(self) -> float:
+        """Return the mean sojourn time."""
+        return float(self._dist.mean())
+
+
+class Exponential(_FrozenLaw):
     """
     Exponential sojourn time with the given rate (mean ``1 / rate``).
 
@@ -168,26 +196,20 @@ class Exponential:
     def __init__(self, rate: float):
         """Validate and store the parameters (see the class docstring)."""
         self.rate = _positive(rate, 'exponential rate')
-        self._dist = stats.expon(scale=1.0 / self.rate)
+
+    def _frozen(self, stats):
+        return stats.expon(scale=1.0 / self.rate)
 
     def sample(self, rng: np.random.Generator) -> float:
         """Draw one sojourn time from ``rng``."""
         return float(rng.exponential(1.0 / self.rate))
-
-    def cdf(self, h: ArrayLike) -> np.ndarray:
-        """Return ``Pr{H <= h}``."""
-        return np.asarray(self._dist.cdf(h), dtype=float)
-
-    def mean(self) -> float:
-        """Return the mean sojourn time."""
-        return float(self._dist.mean())
 
     def __repr__(self) -> str:
         """Return the constructor call."""
         return f'Exponential(rate={self.rate!r})'
 
 
-class Weibull:
+class Weibull(_FrozenLaw):
     """
     Weibull sojourn time, ``Pr{H <= h} = 1 - exp(-(h / scale) ** shape)``.
 
@@ -204,26 +226,20 @@ class Weibull:
         """Validate and store the parameters (see the class docstring)."""
         self.shape = _positive(shape, 'weibull shape')
         self.scale = _positive(scale, 'weibull scale')
-        self._dist = stats.weibull_min(self.shape, scale=self.scale)
+
+    def _frozen(self, stats):
+        return stats.weibull_min(self.shape, scale=self.scale)
 
     def sample(self, rng: np.random.Generator) -> float:
         """Draw one sojourn time from ``rng``."""
         return float(self.scale * rng.weibull(self.shape))
-
-    def cdf(self, h: ArrayLike) -> np.ndarray:
-        """Return ``Pr{H <= h}``."""
-        return np.asarray(self._dist.cdf(h), dtype=float)
-
-    def mean(self) -> float:
-        """Return the mean sojourn time ``scale * Gamma(1 + 1 / shape)``."""
-        return float(self._dist.mean())
 
     def __repr__(self) -> str:
         """Return the constructor call."""
         return f'Weibull(shape={self.shape!r}, scale={self.scale!r})'
 
 
-class Uniform:
+class Uniform(_FrozenLaw):
     """
     Sojourn time uniform on ``[low, high]``.
 
@@ -245,19 +261,13 @@ class Uniform:
         if self.high <= self.low:
             raise ValueError(
                 f'uniform high must be > low, got low={self.low:g}, high={self.high:g}')
-        self._dist = stats.uniform(loc=self.low, scale=self.high - self.low)
+
+    def _frozen(self, stats):
+        return stats.uniform(loc=self.low, scale=self.high - self.low)
 
     def sample(self, rng: np.random.Generator) -> float:
         """Draw one sojourn time from ``rng``."""
         return float(rng.uniform(self.low, self.high))
-
-    def cdf(self, h: ArrayLike) -> np.ndarray:
-        """Return ``Pr{H <= h}``."""
-        return np.asarray(self._dist.cdf(h), dtype=float)
-
-    def mean(self) -> float:
-        """Return the mean sojourn time."""
-        return float(self._dist.mean())
 
     def __repr__(self) -> str:
         """Return the constructor call."""

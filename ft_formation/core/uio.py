@@ -87,7 +87,6 @@ from ft_formation.core.uio_gains import (augment, check_error_dynamics, design_p
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
-import scipy.signal
 
 __all__ = ['PAPER_DESIGN_OFFLINE', 'UnknownInputObserver', 'make_uio', 'read_section']
 

@@ -25,7 +25,6 @@ from ft_formation.core.plant import as_matrix, positive_number
 import numpy as np
 from numpy.typing import ArrayLike
 import scipy.linalg
-import scipy.signal
 
 __all__ = ['AugmentedSystem', 'DesignReport', 'UioDesignError', 'UioMatrices', 'augment',
            'check_error_dynamics', 'default_poles', 'design_placement', 'observer_matrices',
@@ -439,6 +438,9 @@ def design_placement(aug: AugmentedSystem, poles: ArrayLike | None = None,
         raise UioDesignError('uio placement impossible: ' + '; '.join(o['message'] for o in obs),
                              obs)
     if not all_unobs:
+        # Imported here: scipy.signal costs ~0.2 s of CPU at import (scipy 1.17 parses
+        # its docstrings), paid by every node that loads a scenario otherwise.
+        import scipy.signal
         try:
             res = scipy.signal.place_poles(aug.Abar.T, v_r, target)
         except (ValueError, np.linalg.LinAlgError) as exc:
