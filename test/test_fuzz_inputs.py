@@ -214,7 +214,7 @@ def test_the_recorder_summary_survives_whatever_was_recorded(data):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
     from ft_formation import schemas
-    from ft_formation.report.bag import agent_timing, topic_counts, trace_from_bag
+    from ft_formation.report.bag import agent_timing, open_bag, topic_counts, trace_from_bag
     from ft_formation.report.bag_writer import bag_qos
     sc = EXAMPLE1
     agent = Agent(sc, 1)
@@ -245,15 +245,16 @@ def test_the_recorder_summary_survives_whatever_was_recorded(data):
                 raw = serialize_message(data.draw(streams[topic][1]))
             writer.write(conns[topic], int(now * 1e9) + k, raw)
         writer.close()
-        counts = topic_counts(bag)
-        trace = trace_from_bag(bag, sc.name, range(1, sc.n_agents + 1), sc.model.n,
-                               sc.model.q, sc.dt, int(round(sc.duration / sc.dt)) + 1)
-        timing = agent_timing(bag)
+        with open_bag(bag) as opened:     # the recorder's way: one open for all three
+            counts = topic_counts(opened)
+            trace = trace_from_bag(opened, sc.name, range(1, sc.n_agents + 1), sc.model.n,
+                                   sc.model.q, sc.dt, int(round(sc.duration / sc.dt)) + 1)
+            timing = agent_timing(opened)
     assert sum(counts.values()) == len(picks)
     assert trace.x.shape[:2] == (sc.n_agents, int(round(sc.duration / sc.dt)) + 1)
     stored = trace.meta['telemetry_stored'] + sum(trace.meta['bag_skipped'].values())
     assert stored <= len(picks)
-    assert timing['late_fraction'] is None or 0.0 <= timing['late_fraction']
+    assert timing['late_fraction'] is None or 0.0 <= timing['late_fraction'] <= 1.0
     CASES['recorder'] += 1
     CASES['messages'] += len(picks)
 
@@ -316,7 +317,11 @@ def test_a_bad_fault_state_is_dropped(text):
 
 
 def test_the_summary_skips_a_diagnostic_it_cannot_read(tmp_path):
-    """Found by the fuzzer: hardware id 'agent_x' or bytes that are not CDR stopped it."""
+    """
+    Found by the fuzzer: hardware id 'agent_x' or bytes that are not CDR stopped it.
+
+    And counters that are not numbers or do not add up made the late share NaN or > 1.
+    """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -328,13 +333,21 @@ def test_the_summary_skips_a_diagnostic_it_cannot_read(tmp_path):
                                  typestore=get_typestore(Stores.ROS2_JAZZY))
     good = DiagnosticStatus(hardware_id='agent_2',
                             values=[KeyValue(key='timing.ticks', value='10')])
+    not_a_number = DiagnosticStatus(hardware_id='agent_3',
+                                    values=[KeyValue(key='timing.ticks', value='nan')])
+    more_late_than_run = DiagnosticStatus(
+        hardware_id='agent_4', values=[KeyValue(key='timing.ticks', value='5'),
+                                       KeyValue(key='timing.late', value='9')])
     for k, raw in enumerate([
             b'\x07garbage', serialize_message(DiagnosticArray(status=[
                 DiagnosticStatus(hardware_id='agent_x')])),
-            serialize_message(DiagnosticArray(status=[good]))]):
+            serialize_message(DiagnosticArray(status=[good, not_a_number,
+                                                      more_late_than_run]))]):
         writer.write(conn, 10**18 + k, raw)
     writer.close()
-    assert agent_timing(tmp_path / 'bag')['ticks'] == 10.0
+    timing = agent_timing(tmp_path / 'bag')
+    assert timing['ticks'] == 10.0 and timing['late_fraction'] == 0.0
+    assert sorted(timing['per_agent']) == [2]
 
 
 def test_the_fuzzers_ran_their_cases():
@@ -344,3 +357,26 @@ def test_the_fuzzers_ran_their_cases():
     assert CASES['fault_state'] >= 250 and CASES['topology'] >= 250
     assert CASES['recorder'] >= 40
     assert CASES['used'] > 300 and CASES['dropped'] > 1000
+
+
+def test_an_open_bag_is_opened_once(tmp_path, monkeypatch):
+    """open_bag parses the bag's metadata once for every reading of it."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    from ft_formation.report.bag import agent_timing, open_bag, topic_counts
+    writer = Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    writer.add_connection('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
+                          typestore=get_typestore(Stores.ROS2_JAZZY))
+    writer.close()
+    opens = []
+    real_open = AnyReader.open
+    monkeypatch.setattr(AnyReader, 'open', lambda self: opens.append(1) or real_open(self))
+    with open_bag(tmp_path / 'bag') as bag:
+        assert topic_counts(bag) == {'/diagnostics': 0}
+        assert agent_timing(bag)['ticks'] == 0
+    assert len(opens) == 1
+    topic_counts(tmp_path / 'bag')
+    agent_timing(tmp_path / 'bag')
+    assert len(opens) == 3                    # by path: one open per reading

@@ -9,10 +9,13 @@ group with SIGKILL at a random moment (seeded; the seed is printed, and
 ``FT_FORMATION_KILL_SEED`` repeats a run), rebuilds the bag with ``ft-formation
 reindex``, opens it with rosbags and compares, topic by topic:
 
-* not more than was sent: every recovered message is one the agent published (the
-  listener got it), once, stamped and received before the kill;
-* not fewer than sent minus the last second: every message the listener had received
-  1 s before the kill is in the bag, and the bag holds an unbroken prefix of the stream.
+* not more than was sent: every recovered message is on the agent's tick grid (the
+  listener may miss one: DDS matches it with each agent on its own), once, stamped and
+  received before the kill;
+* not fewer than sent minus the last second: from the recorder's first message of a
+  topic on, every message the listener had received 1 s before the kill is in the bag,
+  an unbroken run of ticks; and that first message is at most ``MATCH_BOUND`` after the
+  first one sent.
 """
 
 import os
@@ -45,6 +48,9 @@ graphs:
 """
 #: What a kill may lose: the last second before it (the recorder flushes every 0.25 s).
 BOUND = 1.0
+#: How much later than the test's listener the recorder may start hearing a topic: DDS
+#: matches each publisher with each subscriber on its own (0.68 s later seen in CI).
+MATCH_BOUND = 2.0
 TOPICS = [f'/agent_{i}/{kind}' for i in (1, 2) for kind in ('telemetry', 'output')]
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -159,17 +165,28 @@ def test_kill_9_loses_at_most_the_last_second(ros_env, tmp_path):
         sent = [stamp for stamp, _ in listener.got[topic]]
         got = recovered[topic]
         stamps = [stamp for stamp, _ in got]
-        due = [stamp for stamp, arrived in listener.got[topic] if arrived <= before - BOUND]
-        lost = [_seconds(s) for s in sent[len(stamps):] if _seconds(s) < before]
+        assert stamps, f'{topic}: nothing recovered'
+        # The stream's ticks, from the first message either heard: the listener too
+        # may miss a message (DDS matches it with each agent on its own), so what was sent
+        # is the agent's tick grid, not what the listener heard.
+        origin = min(_seconds(sent[0]), _seconds(stamps[0]))
+        ticks = [(_seconds(s) - origin) * RATE for s in stamps]
+        k = [round(x) for x in ticks]
+        assert all(abs(x - i) < 1e-3 for x, i in zip(ticks, k)), f'{topic}: off the tick grid'
+        # Not a loss at the kill: what was sent before the recorder heard the topic.
+        assert 0 <= k[0] <= MATCH_BOUND * RATE, (
+            f'{topic}: the bag starts {k[0] / RATE:.2f} s after the first message sent')
+        due = [stamp for stamp, arrived in listener.got[topic]
+               if arrived <= before - BOUND and _seconds(stamp) >= _seconds(stamps[0])]
+        lost = [_seconds(s) for s in sent if _seconds(stamps[-1]) < _seconds(s) < before]
         print(f'  {topic}: sent before the kill {sum(_seconds(s) < after for s in sent)}, '
-              f'recovered {len(stamps)}, due (sent > {BOUND:g} s before) {len(due)}; '
-              f'lost the last {before - min(lost, default=before):.3f} s')
+              f'recovered {len(stamps)} from {k[0] / RATE:.2f} s on, due (sent > {BOUND:g} s '
+              f'before) {len(due)}; lost the last {before - min(lost, default=before):.3f} s')
         assert counts[topic] == len(got), topic
-        # not more than sent: each once, as published, stamped and recorded before the kill
+        # not more than sent: each once, on the tick grid, stamped and recorded before the
+        # kill, an unbroken run
         assert len(set(stamps)) == len(stamps), f'{topic}: a message recorded twice'
-        assert set(stamps) <= set(sent), f'{topic}: a message that was never sent'
-        first = sent.index(stamps[0]) if stamps else 0
-        assert stamps == sent[first:first + len(stamps)], f'{topic}: a gap in the bag'
+        assert k == list(range(k[0], k[0] + len(k))), f'{topic}: a gap in the bag'
         assert all(_seconds(s) < after for s in stamps), f'{topic}: stamped after the kill'
         assert all(ns * 1e-9 < after for _, ns in got), f'{topic}: received after the kill'
         # not fewer than sent minus the last second

@@ -24,7 +24,7 @@ SCENARIO = REPO / 'params' / 'default.yaml'
 DURATION = 12.0
 KILL_AT = 4.0          # s after the topology manager's t = 0 (start delay 4 s)
 #: Seconds after a restarted manager is up by which every agent has heard it (DDS).
-DISCOVERY = 2.0
+DISCOVERY = 3.5
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -134,7 +134,7 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
     # The mode every agent ran in is the offline path's (up to a tick at a switch), but
     # while no manager runs no switch is announced: from the kill until the new manager
     # is up plus DISCOVERY s (an agent hears it once DDS has matched the new process:
-    # up to 1.8 s seen here on two cores), left out.
+    # 1.8 s seen here on two cores, and 3.04 s in a CI run), left out.
     log = (out / 'logs' / 'topology_manager.log').read_text()
     up = -float(log.rsplit('run starts in ', 1)[1].split(' s')[0])
     assert log.count('run starts in') == 2 and up > killed

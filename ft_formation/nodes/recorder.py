@@ -41,7 +41,8 @@ import sys
 from ft_formation import schemas
 from ft_formation.core.errors import ConfigError
 from ft_formation.core.metrics import link_bounds
-from ft_formation.report.bag import agent_timing, scenario_trace_from_bag, topic_counts
+from ft_formation.report.bag import (agent_timing, open_bag, scenario_trace_from_bag,
+                                     topic_counts)
 from ft_formation.report.bag_writer import bag_qos, can_flush, flush_chunk, FLUSH_PERIOD
 from ft_formation.report.recording_progress import RecordingProgress
 from ft_formation.report.summary import format_headline, write_summary
@@ -349,10 +350,12 @@ class RecorderNode(Node):
         sc = self.scenario
         counts = dict(self.counts)
         try:
-            counts = topic_counts(self.bag_path)
-            trace = scenario_trace_from_bag(self.bag_path, sc)
+            with open_bag(self.bag_path) as bag:
+                counts = topic_counts(bag)
+                trace = scenario_trace_from_bag(bag, sc)
+                timing = agent_timing(bag)
             extra = {'topic_counts': counts, 'bag': str(self.bag_path),
-                     'timing': agent_timing(self.bag_path),
+                     'timing': timing,
                      'recorder': {'stopped_by': reason, 'write_errors': self.write_errors,
                                   'lag': self.progress.lag(),
                                   'last_tick_missing': self.progress.missing(),
@@ -372,7 +375,7 @@ class RecorderNode(Node):
 
 def main(args=None) -> int:
     """Entry point of ``ros2 run ft_formation recorder``."""
-    return run_node(RecorderNode, args)
+    return run_node(RecorderNode, args, executor='events')
 
 
 if __name__ == '__main__':

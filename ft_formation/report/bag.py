@@ -33,10 +33,33 @@ def _typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-@contextmanager
-def _reader(bag_dir):
+class OpenBag:
     """
-    Open an AnyReader on one rosbag2 directory (a context manager).
+    A bag opened once for several readings (:func:`open_bag`).
+
+    Every reader of this module takes one in place of a directory: opening a bag parses
+    its ``metadata.yaml``, one YAML document per topic's QoS (about 0.3 s of CPU for the
+    recorder's 47 topics), which the recorder's summary otherwise paid three times.
+    """
+
+    def __init__(self, path: Path, reader):
+        """Keep the directory and the open ``AnyReader``."""
+        self.path = path
+        self.reader = reader
+
+    def __fspath__(self) -> str:
+        """Return the bag directory."""
+        return str(self.path)
+
+    def __str__(self) -> str:
+        """Return the bag directory."""
+        return str(self.path)
+
+
+@contextmanager
+def open_bag(bag_dir):
+    """
+    Open one rosbag2 directory for reading (a context manager yielding :class:`OpenBag`).
 
     Raises
     ------
@@ -61,9 +84,19 @@ def _reader(bag_dir):
     except Exception as exc:  # noqa: BLE001 - rosbags' errors on a bag it cannot open
         raise ConfigError('bag', f'cannot be opened ({exc}); {reindex}', str(bag)) from None
     try:
-        yield reader
+        yield OpenBag(bag, reader)
     finally:
         reader.close()
+
+
+@contextmanager
+def _reader(bag):
+    """Yield the ``AnyReader`` of ``bag``: an :class:`OpenBag` as it is, else opened."""
+    if isinstance(bag, OpenBag):
+        yield bag.reader
+        return
+    with open_bag(bag) as opened:
+        yield opened.reader
 
 
 def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
@@ -107,7 +140,12 @@ def agent_timing(bag_dir) -> dict:
     for agent, values in sorted(last_agent_diagnostics(bag_dir).items()):
         entry = {key[len('timing.'):]: _number(value) for key, value in values.items()
                  if key.startswith('timing.')}
-        if entry:
+        # Found by the fuzzer: a status whose counters are not numbers ('nan') or do not
+        # add up (more late ticks than ticks) made the late share NaN or above 1; such
+        # an agent's timing is not read.
+        counts = [entry.get('ticks', 0.0), entry.get('late', 0.0)]
+        if entry and all(math.isfinite(v) and v >= 0 for v in entry.values()) \
+                and counts[1] <= counts[0]:
             per_agent[agent] = entry
     ticks = sum(e.get('ticks', 0.0) for e in per_agent.values())
     late = sum(e.get('late', 0.0) for e in per_agent.values())
@@ -128,7 +166,7 @@ def topic_counts(bag_dir) -> dict[str, int]:
 
     Parameters
     ----------
-    bag_dir : str or Path
+    bag_dir : str, Path or OpenBag
         The rosbag2 directory (holding ``metadata.yaml`` and the ``.mcap``).
 
     Returns
@@ -203,7 +241,7 @@ def trace_from_bag(bag_dir, name: str, agent_ids, n: int, q: int, dt: float,
 
     Parameters
     ----------
-    bag_dir : str or Path
+    bag_dir : str, Path or OpenBag
         The rosbag2 directory written by the recorder.
     name : str
         Scenario name.

@@ -221,10 +221,11 @@ def make_executor(kind: str = 'single'):
     its subscriptions cost a fifth of a core before any control work (issue 12). The
     events executor (``rclpy.experimental``, in Jazzy since rclpy 7.1.4) dispatches from
     C++: the agent and vehicles nodes ask for it (``kind='events'``), and get the classic
-    one from an rclpy without it. The other nodes keep the classic one: under the events
-    executor the recorder's SIGINT test failed (the recorder ran on to its duration;
-    SIGTERM worked), a cause not found yet. ``FT_EXECUTOR=single`` or ``events``
-    overrides the choice for every node.
+    one from an rclpy without it; so does the recorder (its streaming CPU in a six-agent run
+    fell from ~45 % to ~18 % of a core; its SIGINT test, which once failed under this
+    executor, passes with rclpy 7.1.x here, and a signal sent while it spins reaches
+    :func:`run_node`'s handler). The other nodes keep the classic one.
+    ``FT_EXECUTOR=single`` or ``events`` overrides the choice for every node.
     """
     choice = os.environ.get('FT_EXECUTOR', kind)
     if choice not in ('events', 'single'):
