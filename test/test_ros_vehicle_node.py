@@ -126,7 +126,7 @@ def test_the_vehicle_went_on_through_its_agents_death(run, traces):
     # against the one its agent sent for t_k; a hold is a step without that command.
     held = {i: _holds(out / 'bag', i, start, scenario.dt, n_ticks) for i in range(1, 7)}
     t = np.arange(n_ticks) * scenario.dt
-    rejoin = _rejoin_time(out)
+    rejoin = _rejoin(out)[1]
     down = (t > KILL_AT + 0.5) & (t < rejoin - 0.1)
     back = t > rejoin + 1.0
     # Its agent was dead: every recorded step of that time applied one command, the
@@ -205,20 +205,18 @@ def _share(values: np.ndarray) -> float:
     return float(known.mean()) if known.size else float('nan')
 
 
-def _rejoin_wall(out: Path) -> float:
-    """Return the wall time (s since the epoch) of the restarted agent's first rejoin."""
-    log = (out / 'logs' / 'agent_3.log').read_text()
-    found = re.findall(r'\[(\d+\.\d+)\] \[[^\]]*\]: rejoined at tick', log)
-    assert found, log[-2000:]
-    return float(found[0])
+def _rejoin(out: Path) -> tuple[float, float]:
+    """
+    Return the restarted agent's first rejoin: its log line's wall time and its tick's time.
 
-
-def _rejoin_time(out: Path) -> float:
-    """Return the scenario time of the restarted agent's first rejoin (a later one: a gap)."""
+    The wall time is in s since the epoch, the tick's in scenario time; a later rejoin
+    would be a gap.
+    """
     log = (out / 'logs' / 'agent_3.log').read_text()
-    found = re.findall(r'rejoined at tick \d+ \(t = ([0-9.]+) s\)', log)
+    found = re.findall(r'\[(\d+\.\d+)\] \[[^\]]*\]: rejoined at tick \d+ \(t = ([0-9.]+) s\)',
+                       log)
     assert found, log[-2000:]
-    return float(found[0])
+    return float(found[0][0]), float(found[0][1])
 
 
 def test_the_restarted_agent_rejoins_and_gets_back_in_formation(run, traces):
@@ -249,15 +247,16 @@ def test_the_restarted_agent_rejoins_and_gets_back_in_formation(run, traces):
     # (a topology message, a timeout). A run that did not keep real time skipped above.
     # ``back`` is a tick's stamp: the vehicle may lag the clock by up to hold_after, so
     # it can be a little before ``up``.
-    heard = _rejoin_wall(out) - start
+    heard_wall, rejoin = _rejoin(out)
+    heard = heard_wall - start
     parts = (f'up at {up:.2f} s, first measurement at {heard:.2f} s, own command used '
              f'from the tick at {back:.2f} s')
     assert KILL_AT < up - 0.25 < back <= up + REJOIN_BOUND, parts
     assert up < heard <= up + REJOIN_BOUND, parts
-    assert _rejoin_time(out) <= back
+    assert rejoin <= back
     assert back < DURATION - 4.0
     err = np.linalg.norm(ros.error, axis=2)
-    gap = (ros.t > KILL_AT + 0.5) & (ros.t < _rejoin_time(out) - 0.1)
+    gap = (ros.t > KILL_AT + 0.5) & (ros.t < rejoin - 0.1)
     assert not np.isfinite(ros.x[2, gap, 0]).any()        # no telemetry while it was down
     late = ros.t > DURATION - 4.0
     assert np.isfinite(ros.x[2, late, 0]).mean() > 0.95   # and (nearly) all at the end

@@ -47,10 +47,6 @@ class OpenBag:
         self.path = path
         self.reader = reader
 
-    def __fspath__(self) -> str:
-        """Return the bag directory."""
-        return str(self.path)
-
     def __str__(self) -> str:
         """Return the bag directory."""
         return str(self.path)
@@ -143,9 +139,8 @@ def agent_timing(bag_dir) -> dict:
         # Found by the fuzzer: a status whose counters are not numbers ('nan') or do not
         # add up (more late ticks than ticks) made the late share NaN or above 1; such
         # an agent's timing is not read.
-        counts = [entry.get('ticks', 0.0), entry.get('late', 0.0)]
-        if entry and all(math.isfinite(v) and v >= 0 for v in entry.values()) \
-                and counts[1] <= counts[0]:
+        readable = all(math.isfinite(v) and v >= 0 for v in entry.values())
+        if entry and readable and entry.get('late', 0.0) <= entry.get('ticks', 0.0):
             per_agent[agent] = entry
     ticks = sum(e.get('ticks', 0.0) for e in per_agent.values())
     late = sum(e.get('late', 0.0) for e in per_agent.values())
