@@ -9,6 +9,7 @@ set -euo pipefail
 usage() {
     cat <<'TXT'
 usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--start-delay S]
+                                [--team-wait S]
                                 [--no-live-faults] [--agents-per-process K | --one-process-per-agent]
                                 [--telemetry-every K] [--agents FIRST-LAST] [--restart]
                                 [--vehicle-node [--odometry POS VEL]]
@@ -16,7 +17,9 @@ usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--
   --scenario FILE   scenario file (default params/default.yaml)
   --duration S      run length in seconds (default: the scenario's)
   --out DIR         output directory (default runs/<scenario name>)
-  --start-delay S   seconds between start-up and t = 0, for discovery (default 4)
+  --start-delay S   seconds between the team being up and t = 0, for discovery (default 4)
+  --team-wait S     the topology manager fixes t = 0 once every agent and the recorder are
+                    up, or after S seconds at most (default 60; 0: at its own start)
   --no-live-faults  the fault injector takes no live commands (only the scenario's faults)
   --agents-per-process K
                     K agents (each its own node and namespace) per process; default auto:
@@ -56,6 +59,7 @@ scenario="$REPO/params/default.yaml"
 duration=""
 out=""
 start_delay=4
+team_wait=60
 live_faults=true
 per_process=auto
 telemetry_every=1
@@ -69,6 +73,7 @@ while [ "$#" -gt 0 ]; do
         --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
         --out) out=${2:?--out needs a directory}; shift 2 ;;
         --start-delay) start_delay=${2:?--start-delay needs seconds}; shift 2 ;;
+        --team-wait) team_wait=${2:?--team-wait needs seconds}; shift 2 ;;
         --no-live-faults) live_faults=false; shift ;;
         --agents-per-process) per_process=${2:?--agents-per-process needs a number}; shift 2 ;;
         --one-process-per-agent) per_process=1; shift ;;
@@ -201,8 +206,14 @@ else
             "${common[@]}" "${agent_args[@]}"
     done
 fi
+# The clock master fixes t = 0 start_delay s after the team is up (every agent's
+# output and the recorder, at most team_wait s): starting ten processes can take longer
+# than any fixed delay on a loaded machine.
+wait_for=/recorder
+$vehicle_node && wait_for+=,/vehicles
 start topology_manager topology_manager --ros-args "${common[@]}" \
-    -p "start_delay:=$start_delay" -p "origin_file:=$out/logs/origin.json"
+    -p "start_delay:=$start_delay" -p "origin_file:=$out/logs/origin.json" \
+    -p "team_wait:=$team_wait" -p "wait_for:=$wait_for"
 echo "started ${#pids[@]} processes: ${names[*]}"
 
 # The recorder ends the run: it stops by itself after the scenario's duration, once the

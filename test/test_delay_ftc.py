@@ -6,6 +6,7 @@ Runs the study's Case 1 scenarios (``ft_formation/studies/jcse2022/scenarios``) 
 """
 
 import copy
+import os
 from pathlib import Path
 import warnings
 
@@ -24,6 +25,8 @@ import yaml
 STUDY = Path(__file__).resolve().parents[1] / 'ft_formation' / 'studies' / 'jcse2022'
 SCEN = STUDY / 'scenarios'
 DURATION = 14.0
+#: Cores below which the 500 Hz ROS run is not attempted (it cannot keep real time).
+MIN_CORES_500HZ = 4
 
 
 def _run(name, duration=DURATION, edit=None):
@@ -203,6 +206,12 @@ def test_case1_over_ros_as_offline(tmp_path, fixed):
     against 0.003 typical), so the estimate is compared by its RMS over the late window,
     with a bound on the spike.
     """
+    cores = len(os.sched_getaffinity(0))
+    if cores < MIN_CORES_500HZ:
+        # Measured: every run on 2 cores since stop 15 had 79-100 % of ticks late (then
+        # skipped below after its whole run, about 90 s of suite time each).
+        pytest.skip(f'five agents at 500 Hz need >= {MIN_CORES_500HZ} cores to keep real '
+                    f'time; this machine has {cores}')
     import subprocess
     from ft_formation.core.engine import with_duration
     from ft_formation.launch_util import isolated_ros_env

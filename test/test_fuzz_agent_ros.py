@@ -19,6 +19,7 @@ from ft_formation.launch_util import ProcessGroup, resolve_executable
 import fuzz_messages as fm
 from hypothesis import given, HealthCheck, Phase, settings, strategies as st
 import pytest
+from ros_probe import ProbeNode
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE1 = REPO / 'ft_formation/studies/yu2024/scenarios/example1.yaml'
@@ -27,24 +28,16 @@ SENT = {'bursts': 0, 'output': 0, 'fault_state': 0, 'topology': 0}
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-class Probe:
+class Probe(ProbeNode):
     """The test's node: the publishers of the agent's inputs, its telemetry, its counters."""
 
     def __init__(self, env):
         """Join the session's domain and create the publishers and subscriptions."""
-        import os
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
         from ft_formation.ros.qos import qos_for
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('fuzz_probe', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(env, 'fuzz_probe')
         self.pubs = {
             'output': self.node.create_publisher(JointState, '/agent_4/output',
                                                  qos_for('agent_output')),
@@ -77,21 +70,6 @@ class Probe:
         self.pubs['topology'].publish(String(data=self.topology))
         self.pubs['fault_state'].publish(String(data=json.dumps(
             {'sender': 'fault_injector', 'agent': 1, 'revision': 0, 'faults': []})))
-
-    def spin(self, seconds: float, until=None) -> bool:
-        """Spin ``seconds`` or until ``until()``; return whether it became true."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return False
-
-    def close(self) -> None:
-        """Leave the domain."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture(scope='module')

@@ -16,29 +16,14 @@ import time
 
 import numpy as np
 import pytest
+from ros_probe import two_agents
 
 REPO = Path(__file__).resolve().parents[1]
 DURATION = 3.0
 START_DELAY = 1.0
 TELEMETRY_TICKS = 6
 
-TINY = """\
-name: tiny
-duration: 3
-rate: 20
-agents:
-  count: 2
-  model:
-    A: [[0, 1], [0, 0]]
-    B: [[0], [1]]
-  initial_states: [[0, 0], [1, 0]]
-formation:
-  offsets: [[-1, 0], [1, 0]]
-  reference: [0, 0]
-graphs:
-  modes:
-    - edges: [[1, 2], [2, 1]]
-"""
+TINY = two_agents('tiny', 3, 20)
 
 pytestmark = pytest.mark.ros
 

@@ -27,25 +27,10 @@ import time
 
 from ft_formation.launch_util import ProcessGroup, resolve_executable
 import pytest
+from ros_probe import ProbeNode, two_agents
 
 RATE = 50
-SCENARIO = f"""\
-name: kill_test
-duration: 20
-rate: {RATE}
-agents:
-  count: 2
-  model:
-    A: [[0, 1], [0, 0]]
-    B: [[0], [1]]
-  initial_states: [[0, 0], [1, 0]]
-formation:
-  offsets: [[-1, 0], [1, 0]]
-  reference: [0, 0]
-graphs:
-  modes:
-    - edges: [[1, 2], [2, 1]]
-"""
+SCENARIO = two_agents('kill_test', 20, RATE)
 #: What a kill may lose: the last second before it (the recorder flushes every 0.25 s).
 BOUND = 1.0
 #: How much later than the test's listener the recorder may start hearing a topic: DDS
@@ -56,20 +41,13 @@ TOPICS = [f'/agent_{i}/{kind}' for i in (1, 2) for kind in ('telemetry', 'output
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-class Listener:
+class Listener(ProbeNode):
     """A node of the test process that notes every agent message: stamp, arrival time."""
 
     def __init__(self, env):
         """Join the session's domain (localhost only) and subscribe to TOPICS."""
-        import rclpy
         from ft_formation.ros.qos import message_class, qos_for
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('kill_test_listener', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(env, 'kill_test_listener')
         self.got = {topic: [] for topic in TOPICS}
         for topic in TOPICS:
             name = 'agent_' + topic.rsplit('/', 1)[1]
@@ -79,24 +57,9 @@ class Listener:
                     ((msg.header.stamp.sec, msg.header.stamp.nanosec), time.time())),
                 qos_for(name))
 
-    def spin(self, seconds: float, until=None) -> bool:
-        """Spin for ``seconds`` or until ``until()`` is true; return whether it became true."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return False
-
     def recorder_listens(self) -> bool:
         """Return True once a second subscriber (the recorder) is on every topic."""
         return all(self.node.count_subscribers(t) >= 2 for t in TOPICS)
-
-    def close(self) -> None:
-        """Leave the domain."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
 
 
 def _recovered(bag: Path) -> tuple[dict, dict]:

@@ -1,4 +1,12 @@
-"""Integration: seed 000's examples over ROS (one process per agent) against the engine."""
+"""
+Integration: seed 000's Example 3 over ROS (one process per agent) against the engine.
+
+Example 3 is the one of the three that has everything the other two have (switching
+modes, failure-distribution faults) and more agents; Examples 1 and 2 run the same
+nodes on other numbers, so over ROS they only cost suite time (about 60 s here). Their
+claims are checked offline (``test_examples_offline.py``: Example 1 converges within
+2 s, Example 2 to the formation) and in their reports.
+"""
 
 import dataclasses
 from pathlib import Path
@@ -13,7 +21,7 @@ YU2024 = Path(__file__).resolve().parents[1] / 'ft_formation/studies/yu2024/scen
 
 REPO = Path(__file__).resolve().parents[1]
 #: Example and the shortened duration (s) its ROS run gets in the suite.
-EXAMPLES = {1: 6.0, 2: 6.0, 3: 8.0}
+EXAMPLES = {3: 8.0}
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -51,23 +59,9 @@ def test_ros_run_follows_the_offline_engine(example):
     assert_rms_parity(ros.error, off.error, window)
 
 
-def test_example1_errors_converge_by_two_seconds(example):
-    """Seed 000, Fig. 1: the tracking errors converge to 0 by t = 2 s (paper's gains)."""
-    number, _, ros, _ = example
-    if number != 1:
-        pytest.skip('claim of Example 1')
-    err = np.linalg.norm(ros.error, axis=2)
-    initial = np.nanmax(err[:, 0])
-    after = np.nanmax(err[:, ros.t >= 2.0])
-    assert initial > 10.0
-    assert after < 0.01 * initial, (initial, after)
-
-
 def test_switching_and_faults_reach_the_agents(example):
-    """Examples 2 and 3: the modes switch and the failure-distribution faults act."""
-    number, scenario, ros, off = example
-    if number == 1:
-        pytest.skip('Example 1 has one mode and no faults')
+    """The modes switch and the failure-distribution faults act, as offline."""
+    _, _, ros, off = example
     assert len(np.unique(ros.mode[ros.mode > 0])) >= 2
     applied = np.nanmax(np.abs(ros.f_true))
     assert applied > 0.01

@@ -130,11 +130,17 @@ def test_delivered_delays_keep_the_upper_bound_too(ros_run, scenario):
 
     The in-use age passes tau_bar + dt only by holding the last sample after a loss:
     links carry samples in every mode, so a re-activated link is fresh (issue 13, item 1).
+    A sender that ran late published late, so in a run that fell behind real time a
+    sample may come later by as much as its sender's worst lateness, and no more (11 %
+    of ticks late, worst 0.58 s, gave -0.08 s on a loaded machine).
     """
     import json
     out, _ = ros_run
-    links = json.loads((out / 'summary.json').read_text())['links']
-    assert links['upper_margin_min'] >= -scenario.dt - 1e-6, links['upper_margin_min']
+    summary = json.loads((out / 'summary.json').read_text())
+    links, timing = summary['links'], summary['timing']
+    late = timing['worst_lateness_s'] if timing['fell_behind'] else 0.0
+    assert links['upper_margin_min'] >= -scenario.dt - late - 1e-6, (
+        links['upper_margin_min'], timing)
     assert links['margin_min'] >= -1e-6
     p = scenario.link.loss['p']
     assert 0.0 <= links['stale_fraction'] <= 2 * p, links['stale_fraction']

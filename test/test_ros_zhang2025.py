@@ -24,7 +24,8 @@ DURATION = 12.0
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow,
               pytest.mark.skip(reason='not yet held in real time on a 2-core machine: four '
-                               'agents at 200 Hz ran 81 % of their ticks late and the '
+                               'agents at 200 Hz ran 76 % of their ticks late (59 % with two '
+                               'agents per process and telemetry every 2nd tick) and the '
                                'followers diverged over ROS (issue 12, scale; issue 11 note)')]
 
 

@@ -2,12 +2,18 @@
 ROS 2 node that switches the communication graph and sets the run's clock.
 
 ``ros2 run ft_formation topology_manager --ros-args -p scenario:=FILE [-p start_delay:=3.0]
-[-p start_time:=EPOCH] [-p origin_file:=PATH]``
+[-p team_wait:=30.0] [-p wait_for:=recorder] [-p start_time:=EPOCH] [-p origin_file:=PATH]``
 
 It samples the same switching path as the offline engine
 (:func:`ft_formation.core.engine.switching_path`: the scenario's law and seed) and
 publishes the mode in force, its graph and the run's start time, latched
 (``msg_schemas/topology.yaml``), at every switch.
+
+Start: the manager fixes the run's origin, ``start_delay`` s ahead, once the team is up
+(``ros/team_wait.py``): every agent of the scenario publishes its output and every node
+named in ``wait_for`` (comma-separated full names; the run script names the recorder)
+subscribes to the topology topic, or ``team_wait`` s have passed (0: fix it at once, as
+before). Until then it publishes nothing, so no process starts its clock early.
 
 Restart (issue 13, item 8): with ``-p origin_file:=PATH`` (the run script passes
 ``logs/origin.json``) the first manager writes the run's start time there and a manager
@@ -29,6 +35,7 @@ from ft_formation.core.engine import switching_path
 from ft_formation.ros.common import (
     Diagnostics, float_param, load_scenario_param, ros_now, run_node, str_param)
 from ft_formation.ros.qos import message_class, qos_for
+from ft_formation.ros.team_wait import extra_nodes, qualified, TeamWait
 from rclpy.node import Node
 
 
@@ -69,26 +76,55 @@ class TopologyManager(Node):
         self.path = switching_path(self.scenario)
         given = float_param(self, 'start_time', 0.0)
         origin_file = str_param(self, 'origin_file', '')
+        team_wait = float_param(self, 'team_wait', 30.0)
+        self._start_delay = delay
+        self._origin_file = origin_file
+        self._wait = TeamWait(tuple(range(1, self.scenario.n_agents + 1)),
+                              extra_nodes(str_param(self, 'wait_for', '')), team_wait,
+                              ros_now(self))
         # The origin: given, else the one a previous manager of this run wrote (a
-        # restart), else start_delay from now (counted from here: starting the
-        # processes of a run can take seconds), written for a restart to find.
+        # restart: no wait), else start_delay from the moment the team is up.
         self.start_time = given if given > 0.0 else read_origin(origin_file)
-        if self.start_time is None:
-            self.start_time = ros_now(self) + delay
-            write_origin(origin_file, self.start_time)
         self._next = 0
         self._msg_type = message_class('topology')
-        self._pub = self.create_publisher(self._msg_type, schemas.topic('topology'),
-                                          qos_for('topology'))
+        self._topic = schemas.topic('topology')
+        self._pub = self.create_publisher(self._msg_type, self._topic, qos_for('topology'))
         self.diagnostics = Diagnostics(self, 'topology_manager',
                                        lambda: {'switches': max(self._next - 1, 0)})
-        self._publish_due()
-        self.create_timer(0.005, self._publish_due)
         self.get_logger().info(
-            f'{len(self.scenario.graphs)} modes, {len(self.path.times) - 1} switches planned; '
-            f'run starts in {self.start_time - ros_now(self):.1f} s')
+            f'{len(self.scenario.graphs)} modes, {len(self.path.times) - 1} switches planned')
+        if self.start_time is not None or team_wait <= 0.0:
+            self._fix_origin()
+        else:
+            self.get_logger().info(
+                f'waiting up to {team_wait:g} s for {len(self._wait.missing())} nodes '
+                f'(team_wait) before fixing the origin')
+            self._waiting = self.create_timer(0.1, self._check_team)
+        self.create_timer(0.005, self._publish_due)
+
+    def _check_team(self) -> None:
+        if self.start_time is not None:
+            return
+        agents = [i for i in self._wait.agents if i not in self._wait.seen
+                  and self.count_publishers(schemas.topic('agent_output', i)) > 0]
+        nodes = [qualified(info.node_namespace, info.node_name)
+                 for info in self.get_subscriptions_info_by_topic(self._topic)]
+        now = ros_now(self)
+        if self._wait.check(agents, nodes, now):
+            self.destroy_timer(self._waiting)
+            self.get_logger().info(self._wait.outcome(now))
+            self._fix_origin()
+
+    def _fix_origin(self) -> None:
+        if self.start_time is None:
+            self.start_time = ros_now(self) + self._start_delay
+            write_origin(self._origin_file, self.start_time)
+        self._publish_due()
+        self.get_logger().info(f'run starts in {self.start_time - ros_now(self):.1f} s')
 
     def _publish_due(self) -> None:
+        if self.start_time is None:
+            return
         t = ros_now(self) - self.start_time
         while self._next < len(self.path.times) and (
                 self._next == 0 or self.path.times[self._next] <= t + self.lead):
