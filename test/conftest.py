@@ -8,6 +8,9 @@ Shared pytest set-up of the ft_formation suite.
   ``linter`` for the ament linters.
 * a default per-test timeout of 300 s when pytest-timeout is installed and no timeout
   is configured (``--timeout``, ``PYTEST_TIMEOUT`` or an ini ``timeout``).
+* the longest files first (``LONGEST_FIRST``): the offline phase hands files to its two
+  workers in collection order (``--dist loadfile``), and a long file handed out last
+  runs on alone at the end (the golden check took 307 s in a 15 min phase).
 """
 
 import os
@@ -16,6 +19,19 @@ from ft_formation.launch_util import isolated_ros_env
 import pytest
 
 DEFAULT_TIMEOUT_S = 300
+#: Test files by their duration in the suite, longest first (s: one run on a slow day).
+LONGEST_FIRST = (
+    'test_golden.py',                              # 307
+    'test_report_jcse2022.py',                     # 150
+    'test_report_seed004.py',                      # 105
+    'test_fuzz_inputs.py',                         # 104
+    'test_design_output_coupled_verified.py',      # 84
+    'test_reindex.py',                             # 76
+    'test_delay_ftc.py',                           # 74
+    'test_lqr_consensus.py',                       # 69
+    'test_li2025.py',                              # 56
+    'test_flake8.py',                              # 44
+)
 
 
 def pytest_configure(config):
@@ -41,7 +57,9 @@ def _timeout_configured(config):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Give tests without a timeout marker the default timeout."""
+    """Put the longest files first; give tests without a timeout marker the default one."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))    # stable sort
     if not config.pluginmanager.hasplugin('timeout') or _timeout_configured(config):
         return
     for item in items:

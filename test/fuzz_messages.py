@@ -149,6 +149,7 @@ def diagnostic_arrays():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     keys = st.one_of(TEXT, st.sampled_from([
         'timing.ticks', 'timing.late', 'timing.worst_lateness_s', 'timing.burst_max',
+        'timing.calls',
         'link.1.sent', 'link.2.delivered', 'link.1.delay_mean', 'link.99999999999999.sent',
         'link.1.', 'dropped.stale', 'physics.1.late']))
     values = st.one_of(TEXT, st.sampled_from(['1', '0', '-1', 'nan', 'inf', '-inf', '1e400',

@@ -164,3 +164,19 @@ def test_links_lost_about_the_configured_share(ros_trace, scenario):
     dropped = sum(v['dropped'] for v in ros_trace.links.values())
     assert sent > 1000
     assert abs(dropped / sent - p) < 4 * np.sqrt(p * (1 - p) / sent) + 0.005
+
+
+def test_each_agent_timer_calls_about_once_per_tick(ros_run):
+    """
+    An agent's timer aligns to the tick grid (ros/tick_timer.py): one call per tick.
+
+    Lower side: every tick not caught up in a later tick's call needed a call of its
+    own. Upper side: 10 % over the ticks (the former dt / 4 polling made 4 per tick).
+    """
+    from ft_formation.report.bag import agent_timing
+    out, _ = ros_run
+    per_agent = agent_timing(out / 'bag')['per_agent']
+    assert len(per_agent) == 6, per_agent
+    for agent, entry in per_agent.items():
+        assert entry['ticks'] - entry['caught_up'] <= entry['calls'] <= 1.1 * entry['ticks'], (
+            agent, entry)

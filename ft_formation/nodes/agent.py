@@ -36,6 +36,7 @@ from ft_formation.ros.common import (
 from ft_formation.ros.inputs import AgentInputs
 from ft_formation.ros.qos import message_class, qos_for
 from ft_formation.ros.remote_vehicle import RemoteVehicle
+from ft_formation.ros.tick_timer import AlignedTickTimer
 from rclpy.node import Node
 
 #: Where an agent's vehicle is: simulated in the agent node, or reached over topics.
@@ -153,13 +154,18 @@ class AgentNode(Node):
         self.create_subscription(message_class('fault_state'),
                                  schemas.topic('fault_state', self.agent_id),
                                  self.inputs.on_fault_state, qos_for('fault_state'))
-        # Tick faster than the control rate and catch up on the run clock, so the plant's
-        # time stays locked to the shared clock even when a callback is late.
+        # One timer call per tick, just after it is due (ros/tick_timer.py: it polls at
+        # dt / 4 until it can align itself to the tick grid); a late call catches up on
+        # the run clock, so the plant's time stays locked to the shared clock.
         # With the vehicle over topics the ticks run as measurements arrive; the timer
         # only catches up what a burst left (RemoteVehicle), so it can be slow.
+        self.ticker = None
         if own_timer:
-            period = self.scenario.dt / 4.0 if self.remote is None else REMOTE_TIMER
-            self.create_timer(max(period, self.scenario.dt / 4.0), self._on_timer)
+            if self.remote is None:
+                self.ticker = AlignedTickTimer(self, self.scenario.dt, self.clock.t,
+                                               self._on_timer)
+            else:
+                self.create_timer(max(REMOTE_TIMER, self.scenario.dt / 4.0), self._on_timer)
         self.get_logger().info(
             f'agent {self.agent_id}/{self.scenario.n_agents} of {self.scenario.name!r} ready: '
             f'type {self.core.kind.name}, observer {self.core.kind.observer.kind}, '
@@ -239,6 +245,8 @@ class AgentNode(Node):
 
     def _link_values(self) -> dict:
         values = self.timing.values()
+        if self.ticker is not None:
+            values['timing.calls'] = self.ticker.calls
         if self.remote is not None:
             values.update(self.remote.values())
         if self.clock.origin_refused:
@@ -295,7 +303,11 @@ def make_agents():
         for node in nodes:
             node._on_timer()
 
-    first.create_timer(first.scenario.dt / 4.0, step_all)
+    # One timer for the process, aligned to the tick grid of the first node's clock
+    # (every node hears the same origin); each node reports its calls.
+    ticker = AlignedTickTimer(first, first.scenario.dt, first.clock.t, step_all)
+    for node in nodes:
+        node.ticker = ticker
     return nodes
 
 

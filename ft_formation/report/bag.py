@@ -126,7 +126,8 @@ def agent_timing(bag_dir) -> dict:
     Returns
     -------
     dict
-        ``per_agent`` (``{id: {ticks, late, worst_lateness_s, caught_up, burst_max}}``),
+        ``per_agent`` (``{id: {ticks, late, worst_lateness_s, caught_up, burst_max,
+        calls}}``),
         ``ticks``, ``late_fraction`` (late ticks over all ticks; late: run more than one
         period after it was due), ``worst_lateness_s``, ``burst_max`` and ``fell_behind``
         (``late_fraction > LATE_SHARE_LIMIT``); None values when no agent reported.
