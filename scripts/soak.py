@@ -77,6 +77,11 @@ def _rss(pid: int) -> int | None:
     return None
 
 
+def _run_origin(out: Path) -> float:
+    """Return the run's start time (epoch s) that the manager wrote to logs/origin.json."""
+    return float(json.loads((out / 'logs' / 'origin.json').read_text())['start_time'])
+
+
 def main(argv=None) -> int:
     """Run the soak test; see the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
@@ -102,7 +107,7 @@ def main(argv=None) -> int:
             if name is None or rss is None:
                 continue
             if t0 is None:
-                t0 = time.monotonic()
+                t0, t0_wall = time.monotonic(), time.time()
             samples.setdefault(name, []).append((time.monotonic() - t0, rss))
         time.sleep(args.interval)
     log = run.stdout.read()
@@ -115,10 +120,10 @@ def main(argv=None) -> int:
         telemetry_every = int(args.run_args[args.run_args.index('--telemetry-every') + 1])
     loss = soak.message_loss(out / 'bag', telemetry_every)
     halves = soak.lateness_halves(out / 'bag')
-    start_delay = 4.0
-    if '--start-delay' in args.run_args:
-        start_delay = float(args.run_args[args.run_args.index('--start-delay') + 1])
-    memory = soak.memory_growth(samples, args.duration, start_delay)
+    # Scenario time 0 on the sampling clock: the origin the topology manager fixed (it
+    # waits for the team, so it is not the start delay after the first sample).
+    start = _run_origin(out) - t0_wall if t0 is not None else 0.0
+    memory = soak.memory_growth(samples, args.duration, start)
     problems = soak.verdict(loss, halves, memory)
     report = {'duration': args.duration, 'loss': loss, 'lateness': halves, 'memory': memory,
               'problems': problems,
