@@ -126,6 +126,10 @@ case "$per_process" in
     ''|*[!0-9]*|0) echo "run_formation.sh: --agents-per-process needs a number >= 1," \
                         "got $per_process" >&2; exit 2 ;;
 esac
+case "$team_wait" in
+    ''|.|*[!0-9.]*|*.*.*) echo "run_formation.sh: --team-wait needs seconds >= 0," \
+                               "got $team_wait" >&2; exit 2 ;;
+esac
 out=${out:-$REPO/runs/$name}
 mkdir -p "$out/logs"
 rm -rf "$out/bag" "$out/logs/fault_state.json" "$out/logs/origin.json"

@@ -108,9 +108,11 @@ def test_a_grouped_run_is_the_same_run(tmp_path):
     assert_rms_parity(ros.error, off.error, window)
 
 
-def test_the_run_script_refuses_a_bad_split(tmp_path):
+@pytest.mark.parametrize('option,value', [('--agents-per-process', '0'),
+                                          ('--team-wait', '-1'), ('--team-wait', '1.2.3')])
+def test_the_run_script_refuses_a_bad_split_or_wait(tmp_path, option, value):
     proc = subprocess.run(['bash', str(REPO / 'scripts' / 'run_formation.sh'),
-                           '--agents-per-process', '0', '--out', str(tmp_path)],
+                           option, value, '--out', str(tmp_path)],
                           env={**os.environ, **isolated_ros_env()}, capture_output=True,
                           text=True, timeout=120)
-    assert proc.returncode == 2 and 'agents-per-process' in proc.stderr
+    assert proc.returncode == 2 and option.lstrip('-') in proc.stderr, proc.stderr

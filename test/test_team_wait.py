@@ -7,7 +7,7 @@ from hypothesis import given, strategies as st
 def test_it_waits_until_every_agent_and_node_is_up():
     wait = TeamWait((1, 2, 3), ('/recorder',), timeout=30.0, started=100.0)
     assert not wait.check([1, 3], ['/agent_1/agent'], 101.0)
-    assert wait.missing() == ['agent 2', '/recorder']
+    assert wait.missing() == ['agent 2', '/recorder'] and wait.missing_agents() == [2]
     assert not wait.check([2], [], 102.0)               # what was seen stays seen
     assert wait.check([], ['/recorder', '/someone_else'], 103.0)
     assert wait.outcome(103.5) == 'team up after 3.5 s (4 of 4)'

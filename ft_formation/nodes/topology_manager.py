@@ -105,13 +105,13 @@ class TopologyManager(Node):
     def _check_team(self) -> None:
         if self.start_time is not None:
             return
-        agents = [i for i in self._wait.agents if i not in self._wait.seen
-                  and self.count_publishers(schemas.topic('agent_output', i)) > 0]
+        agents = [i for i in self._wait.missing_agents()
+                  if self.count_publishers(schemas.topic('agent_output', i)) > 0]
         nodes = [qualified(info.node_namespace, info.node_name)
                  for info in self.get_subscriptions_info_by_topic(self._topic)]
         now = ros_now(self)
         if self._wait.check(agents, nodes, now):
-            self.destroy_timer(self._waiting)
+            self._waiting.cancel()
             self.get_logger().info(self._wait.outcome(now))
             self._fix_origin()
 

@@ -75,6 +75,10 @@ class TeamWait:
         self.seen.update(name for name in nodes_up if name in self.nodes)
         return not self.missing() or now - self.started >= self.timeout
 
+    def missing_agents(self) -> list[int]:
+        """Return the ids of the expected agents not seen up yet, in order."""
+        return [i for i in self.agents if f'agent {i}' not in self.seen]
+
     def missing(self) -> list[str]:
         """Return what has not been seen yet (``agent 3``, ``/recorder``), in order."""
         wanted = [f'agent {i}' for i in self.agents] + list(self.nodes)
