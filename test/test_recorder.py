@@ -274,7 +274,9 @@ def test_recorder_closes_the_bag_on_a_signal(ros_test_env, scenario_file, tmp_pa
     out_dir, rc, output, sent, topology, elapsed = run_case(
         ros_test_env, scenario_file, tmp_path, stop_signal)
     assert rc == 0, output
-    assert elapsed < START_DELAY + DURATION + 1.0, 'stopped by duration, not the signal'
+    # The recorder says what stopped it (the duration would say 'duration'). Not the
+    # process's lifetime: closing the bag and writing the summary after the signal took
+    # 4.0-4.3 s on a slow day, past the duration's end, though the signal had stopped it.
     assert f'stopped by {signal.Signals(stop_signal).name}' in output
     check_bag(out_dir, sent, topology)
     summary = check_summary(out_dir)
