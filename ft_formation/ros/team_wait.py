@@ -67,22 +67,23 @@ class TeamWait:
     nodes: tuple
     timeout: float
     started: float
-    seen: set = field(default_factory=set)
+    seen_agents: set = field(default_factory=set)
+    seen_nodes: set = field(default_factory=set)
 
     def check(self, agents_up: Iterable[int], nodes_up: Iterable[str], now: float) -> bool:
         """Record the agents and nodes now up; return True when the wait is over."""
-        self.seen.update(f'agent {int(i)}' for i in agents_up if int(i) in self.agents)
-        self.seen.update(name for name in nodes_up if name in self.nodes)
+        self.seen_agents.update(int(i) for i in agents_up if int(i) in self.agents)
+        self.seen_nodes.update(name for name in nodes_up if name in self.nodes)
         return not self.missing() or now - self.started >= self.timeout
 
     def missing_agents(self) -> list[int]:
         """Return the ids of the expected agents not seen up yet, in order."""
-        return [i for i in self.agents if f'agent {i}' not in self.seen]
+        return [i for i in self.agents if i not in self.seen_agents]
 
     def missing(self) -> list[str]:
         """Return what has not been seen yet (``agent 3``, ``/recorder``), in order."""
-        wanted = [f'agent {i}' for i in self.agents] + list(self.nodes)
-        return [name for name in wanted if name not in self.seen]
+        return ([f'agent {i}' for i in self.missing_agents()]
+                + [name for name in self.nodes if name not in self.seen_nodes])
 
     def outcome(self, now: float) -> str:
         """Return one line saying how the wait ended (for the manager's log)."""
