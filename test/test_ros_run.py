@@ -180,3 +180,29 @@ def test_each_agent_timer_calls_about_once_per_tick(ros_run):
     for agent, entry in per_agent.items():
         assert entry['ticks'] - entry['caught_up'] <= entry['calls'] <= 1.1 * entry['ticks'], (
             agent, entry)
+
+
+def test_the_manager_wakes_for_its_switches_not_every_few_ms(ros_run, scenario):
+    """
+    The topology manager's timer is called when a switch is due for announcement.
+
+    From its last ``/diagnostics`` status (stamp s, ``switches`` k announced after the
+    first mode, ``timer_calls`` c): c is at most one call per ``LONGEST_WAIT`` since the
+    origin was fixed plus one per switch (the former 200 Hz poll made ~200 a second), and
+    at least one per ``LONGEST_WAIT`` until switch k's announcement (the timer never
+    waits longer). Mode parity (test_topology_switched) shows the switches came in time.
+    """
+    import json
+    import math
+    from ft_formation.core.engine import switching_path
+    from ft_formation.nodes.topology_manager import LONGEST_WAIT
+    from ft_formation.report.bag import last_diagnostics
+    out, _ = ros_run
+    start = json.loads((out / 'logs' / 'origin.json').read_text())['start_time']
+    stamp, values = last_diagnostics(out / 'bag')['topology_manager']
+    k, calls = int(values['switches']), int(values['timer_calls'])
+    since_fixed = stamp - start + 4.0                          # --start-delay 4
+    assert k >= 1, values
+    announced = switching_path(scenario).times[k] - 0.25 + 4.0  # announce_lead 0.25
+    assert math.floor(announced / LONGEST_WAIT) - 1 <= calls, (calls, announced)
+    assert calls <= math.ceil(since_fixed / LONGEST_WAIT) + k + 2, (calls, since_fixed, k)

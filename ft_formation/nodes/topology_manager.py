@@ -51,6 +51,24 @@ def read_origin(path: str) -> float | None:
     return value if math.isfinite(value) and value > 0.0 else None
 
 
+#: Longest wait between two calls of the announcement timer (s): a long mode still gets a
+#: call now and then, so a wall-clock step cannot postpone a switch by more than this.
+LONGEST_WAIT = 1.0
+
+
+def next_wait(times, next_index: int, t: float, lead: float) -> float | None:
+    """
+    Return the seconds from run time ``t`` until switch ``next_index`` must be announced.
+
+    A switch at ``times[k]`` is announced ``lead`` s before it; None once every switch
+    of the path has been announced. The wait is at most :data:`LONGEST_WAIT` and at
+    least a millisecond (a switch already due is announced at the next call).
+    """
+    if next_index >= len(times):
+        return None
+    return min(max(float(times[next_index]) - lead - t, 1e-3), LONGEST_WAIT)
+
+
 def write_origin(path: str, start_time: float) -> None:
     """Write the run's start time to ``path`` (atomically), if a path is given."""
     if not path:
@@ -89,8 +107,13 @@ class TopologyManager(Node):
         self._msg_type = message_class('topology')
         self._topic = schemas.topic('topology')
         self._pub = self.create_publisher(self._msg_type, self._topic, qos_for('topology'))
-        self.diagnostics = Diagnostics(self, 'topology_manager',
-                                       lambda: {'switches': max(self._next - 1, 0)})
+        # Called when the next switch is due for announcement, not polled every few ms:
+        # a 200 Hz poll cost a fifth of a core (rclpy's classic executor) for nothing.
+        self.timer_calls = 0
+        self._announcer = self.create_timer(LONGEST_WAIT, self._on_announcer)
+        self._announcer.cancel()
+        self.diagnostics = Diagnostics(self, 'topology_manager', lambda: {
+            'switches': max(self._next - 1, 0), 'timer_calls': self.timer_calls})
         self.get_logger().info(
             f'{len(self.scenario.graphs)} modes, {len(self.path.times) - 1} switches planned')
         if self.start_time is not None or team_wait <= 0.0:
@@ -100,7 +123,6 @@ class TopologyManager(Node):
                 f'waiting up to {team_wait:g} s for {len(self._wait.missing())} nodes '
                 f'(team_wait) before fixing the origin')
             self._waiting = self.create_timer(0.1, self._check_team)
-        self.create_timer(0.005, self._publish_due)
 
     def _check_team(self) -> None:
         if self.start_time is not None:
@@ -122,6 +144,10 @@ class TopologyManager(Node):
         self._publish_due()
         self.get_logger().info(f'run starts in {self.start_time - ros_now(self):.1f} s')
 
+    def _on_announcer(self) -> None:
+        self.timer_calls += 1
+        self._publish_due()
+
     def _publish_due(self) -> None:
         if self.start_time is None:
             return
@@ -142,6 +168,13 @@ class TopologyManager(Node):
                 self.get_logger().info(f't={self.path.times[k]:.2f} s: mode {mode + 1} '
                                        f'({graph.name})')
             self._next += 1
+        wait = next_wait(self.path.times, self._next, ros_now(self) - self.start_time,
+                         self.lead)
+        if wait is None:
+            self._announcer.cancel()
+            return
+        self._announcer.timer_period_ns = max(int(round(wait * 1e9)), 1)
+        self._announcer.reset()
 
 
 def main(args=None) -> int:

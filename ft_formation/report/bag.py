@@ -95,8 +95,12 @@ def _reader(bag):
         yield opened.reader
 
 
-def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
-    """Return ``{agent id: {key: value}}`` of each agent's last ``/diagnostics`` status."""
+def last_diagnostics(bag_dir) -> dict[str, tuple[float, dict[str, str]]]:
+    """
+    Return ``{hardware id: (stamp, {key: value})}``: each node's last ``/diagnostics`` status.
+
+    ``stamp`` is the message's header stamp (epoch seconds, the publisher's clock).
+    """
     out = {}
     with _reader(bag_dir) as reader:
         conns = [c for c in reader.connections if c.topic == schemas.topic('diagnostics')]
@@ -104,14 +108,24 @@ def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
             # Found by the fuzzer: a message that does not decode, or a hardware id
             # 'agent_x', stopped the summary; such a message is skipped.
             try:
-                statuses = reader.deserialize(raw, conn.msgtype).status
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamp = _stamp(msg.header)
+                statuses = list(msg.status)
             except Exception:  # noqa: BLE001 - recorded raw: anything may be there
                 continue
             for status in statuses:
-                match = _AGENT.match(str(status.hardware_id))
-                if match and len(match.group(1)) < 10:
-                    out[int(match.group(1))] = {str(kv.key): str(kv.value)
-                                                for kv in status.values}
+                out[str(status.hardware_id)] = (stamp, {str(kv.key): str(kv.value)
+                                                        for kv in status.values})
+    return out
+
+
+def last_agent_diagnostics(bag_dir) -> dict[int, dict[str, str]]:
+    """Return ``{agent id: {key: value}}`` of each agent's last ``/diagnostics`` status."""
+    out = {}
+    for hardware_id, (_, values) in last_diagnostics(bag_dir).items():
+        match = _AGENT.match(hardware_id)
+        if match and len(match.group(1)) < 10:
+            out[int(match.group(1))] = values
     return out
 
 
