@@ -22,3 +22,25 @@ def assert_rms_parity(ros: np.ndarray, off: np.ndarray, window: np.ndarray,
     """Assert the parity rule on per-agent arrays ``(agents, ticks, dim)`` of both runs."""
     a, b = per_agent_rms(ros, window), per_agent_rms(off, window)
     assert np.all(np.abs(a - b) <= 0.10 * b + tol), (a, b)
+
+
+def require_real_time(bag_dir, agents: int, ticks: int) -> dict:
+    """
+    Return the run's agent timing; skip, with the figures, when it fell behind real time.
+
+    Parity presupposes real time: an agent that runs its ticks late uses neighbour
+    samples that expired, which the offline engine never does (issue 12). What must
+    hold on any machine is asserted first: every one of ``agents`` agents reported its
+    timing and ran all its ``ticks`` ticks.
+    """
+    from ft_formation.report.bag import agent_timing, LATE_SHARE_LIMIT
+    import pytest
+    timing = agent_timing(bag_dir)
+    assert len(timing['per_agent']) == agents, timing
+    assert all(e.get('ticks') == ticks for e in timing['per_agent'].values()), timing
+    if timing['fell_behind']:
+        pytest.skip(f"the machine did not keep real time: {timing['late_fraction']:.1%} of "
+                    f'the ticks ran late (limit {LATE_SHARE_LIMIT:.0%}), worst '
+                    f"{timing['worst_lateness_s']:.3f} s, bursts of up to "
+                    f"{timing['burst_max']:.0f} ticks (issue 12)")
+    return timing

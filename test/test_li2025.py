@@ -20,6 +20,7 @@ from ft_formation.launch_util import isolated_ros_env
 from ft_formation.studies import find
 from ft_formation.studies.li2025 import scenarios_source
 import numpy as np
+from parity import require_real_time
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -106,11 +107,14 @@ def test_agents_report_the_allocator_on_telemetry():
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.skip(reason='not yet held in real time on a 2-core machine: ten agents at '
-                  '100 Hz ran 92.5 % of their ticks late (bursts of 85 ticks), the delayed '
-                  'neighbour data destabilised the team (issue 12, scale; issue 10 note)')
 def test_the_redundant_team_over_ros_as_offline(tmp_path):
-    """Ten nodes through run_formation.sh: the same errors as the offline engine."""
+    """
+    Ten nodes through run_formation.sh: the same errors as the offline engine.
+
+    When the run kept real time (here on a fast day: the run script's four processes at
+    10-19 % of a core each; on a slow day 92.5 % of the ticks ran late and the delayed
+    neighbour data destabilised the team), else it skips with its figures.
+    """
     from ft_formation.core.engine import with_duration
     from ft_formation.report.bag import scenario_trace_from_bag
     path = HERE / 'redundant_s1_proposed.yaml'
@@ -121,6 +125,7 @@ def test_the_redundant_team_over_ros_as_offline(tmp_path):
                           capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     scenario = with_duration(load_scenario(path), SHORT)
+    require_real_time(out / 'bag', 10, int(round(SHORT / scenario.dt)) + 1)
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     offline = simulate(scenario)
     window = ros.t > 1.0

@@ -1,0 +1,45 @@
+"""The parity helpers of the integration tests (test/parity.py), offline."""
+
+from ft_formation.report import bag
+import numpy as np
+from parity import assert_rms_parity, require_real_time
+import pytest
+
+
+def _timing(late: int, ticks=(101, 101)) -> dict:
+    per_agent = {i + 1: {'ticks': float(n), 'late': float(late), 'worst_lateness_s': 0.3,
+                         'burst_max': 12.0} for i, n in enumerate(ticks)}
+    total = float(sum(ticks))
+    return {'per_agent': per_agent, 'ticks': total, 'late_fraction': 2 * late / total,
+            'worst_lateness_s': 0.3, 'burst_max': 12.0,
+            'fell_behind': 2 * late / total > bag.LATE_SHARE_LIMIT}
+
+
+def test_a_run_in_real_time_passes(monkeypatch):
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=1))
+    assert require_real_time('bag', 2, 101)['fell_behind'] is False
+
+
+def test_a_run_that_fell_behind_skips_with_its_figures(monkeypatch):
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=30))
+    with pytest.raises(pytest.skip.Exception, match=r'29\.7% of the ticks ran late'):
+        require_real_time('bag', 2, 101)
+
+
+def test_a_missing_agent_or_tick_fails_even_when_slow(monkeypatch):
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=30))
+    with pytest.raises(AssertionError):
+        require_real_time('bag', 3, 101)            # an agent did not report
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=0, ticks=(101, 99)))
+    with pytest.raises(AssertionError):
+        require_real_time('bag', 2, 101)            # an agent stopped early
+
+
+def test_the_rms_rule_holds_within_ten_percent_and_fails_beyond():
+    window = np.ones(10, dtype=bool)
+    off = np.ones((2, 10, 1))
+    assert_rms_parity(off * 1.1, off, window)
+    with pytest.raises(AssertionError):
+        assert_rms_parity(off * 1.15, off, window)
+    with pytest.raises(AssertionError):
+        assert_rms_parity(off * 0.85, off, window)
