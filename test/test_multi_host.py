@@ -41,13 +41,18 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow,
 def test_a_team_split_over_two_hosts_is_the_same_run(tmp_path, discovery):
     from ft_formation.core.engine import simulate, with_duration
     from ft_formation.core.scenario import load_scenario
-    from ft_formation.report.bag import scenario_trace_from_bag
+    from ft_formation.report.bag import last_diagnostics, scenario_trace_from_bag
     out = tmp_path / discovery
     proc = subprocess.run(['bash', str(REPO / 'scripts' / 'multi_host.sh'), '--discovery',
                            discovery, '--duration', str(DURATION), '--out', str(out)],
                           env=isolated_ros_env(), capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    # The manager saw the whole team across the link (with a discovery server only as a
+    # super client; before that it waited all of team_wait, 60 s, missing 6 of 7).
+    manager = last_diagnostics(out / 'bag')['topology_manager'][1]
+    assert manager['team_wait.missing'] == '0', manager
+    assert 0.0 <= float(manager['team_wait.waited_s']) < 20.0, manager
     crossed = json.loads((out / 'multi_host.json').read_text())
     # Host B's three agents send 50 Hz outputs and telemetry to host A: far more than
     # discovery alone (a few kB) could explain.

@@ -33,3 +33,14 @@ def test_the_wait_is_bounded_and_never_overshoots(times, k, t, lead):
     # waking after ``wait`` never passes the announcement time, unless it was already due
     due = times[k] - lead
     assert t + wait <= max(due, t + 1e-3) + 1e-9
+
+
+def test_a_discovery_server_makes_the_manager_a_super_client():
+    from ft_formation.nodes.topology_manager import discovery_environment
+    assert discovery_environment({}) == {}
+    assert discovery_environment({'ROS_DISCOVERY_SERVER': ' '}) == {}
+    assert discovery_environment({'ROS_DISCOVERY_SERVER': '10.0.0.1:11811'}) == {
+        'ROS_SUPER_CLIENT': 'TRUE'}
+    # The user's own choice is kept.
+    assert discovery_environment({'ROS_DISCOVERY_SERVER': '10.0.0.1:11811',
+                                  'ROS_SUPER_CLIENT': 'FALSE'}) == {}

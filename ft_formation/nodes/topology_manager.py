@@ -112,8 +112,10 @@ class TopologyManager(Node):
         self.timer_calls = 0
         self._announcer = self.create_timer(LONGEST_WAIT, self._on_announcer)
         self._announcer.cancel()
+        self.team_wait_values: dict = {}      # how the team wait ended, once it has
         self.diagnostics = Diagnostics(self, 'topology_manager', lambda: {
-            'switches': max(self._next - 1, 0), 'timer_calls': self.timer_calls})
+            'switches': max(self._next - 1, 0), 'timer_calls': self.timer_calls,
+            **self.team_wait_values})
         self.get_logger().info(
             f'{len(self.scenario.graphs)} modes, {len(self.path.times) - 1} switches planned')
         if self.start_time is not None or team_wait <= 0.0:
@@ -134,6 +136,8 @@ class TopologyManager(Node):
         now = ros_now(self)
         if self._wait.check(agents, nodes, now):
             self._waiting.cancel()
+            self.team_wait_values = {'team_wait.waited_s': round(now - self._wait.started, 3),
+                                     'team_wait.missing': len(self._wait.missing())}
             self.get_logger().info(self._wait.outcome(now))
             self._fix_origin()
 
@@ -177,8 +181,24 @@ class TopologyManager(Node):
         self._announcer.reset()
 
 
+def discovery_environment(env) -> dict:
+    """
+    Return what the manager adds to its environment ``env`` before DDS starts.
+
+    With a Fast DDS discovery server (``ROS_DISCOVERY_SERVER``) a client learns only the
+    endpoints it matches, so the manager, which subscribes to no agent output, would
+    never see the agents its team wait looks for and would wait all of ``team_wait``
+    (60 s in the two-host run). A super client (``ROS_SUPER_CLIENT``, read by Fast DDS
+    at start-up) sees the whole graph; a value the user set is kept.
+    """
+    if env.get('ROS_DISCOVERY_SERVER', '').strip() and 'ROS_SUPER_CLIENT' not in env:
+        return {'ROS_SUPER_CLIENT': 'TRUE'}
+    return {}
+
+
 def main(args=None) -> int:
     """Entry point of ``ros2 run ft_formation topology_manager``."""
+    os.environ.update(discovery_environment(os.environ))
     return run_node(TopologyManager, args)
 
 
