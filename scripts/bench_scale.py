@@ -152,9 +152,8 @@ def run_offline(path: Path) -> dict:
 
 def parity(ros: dict, off: dict) -> bool:
     """Return True when every agent's RMS is within 10 % + 0.02 of the offline one."""
-    pairs = list(zip(ros['rms'], off['rms']))
-    return bool(pairs) and all(r is not None and o is not None and abs(r - o) <= 0.1 * o + 0.02
-                               for r, o in pairs)
+    from ft_formation.report.parity import within_rule
+    return within_rule(ros['rms'], off['rms'])
 
 
 def run_bare(n: int, rate: float, duration: float, processes: int, env=None) -> dict:

@@ -1,27 +1,19 @@
 """
-The ROS-vs-offline parity rule of the integration tests, in one place.
+The parity rule of the integration tests (``ft_formation/report/parity.py``), asserted.
 
 A run over ROS and the offline engine's run of the same scenario agree when each
-agent's RMS over a window of ``|e_i(t)|`` (the formation error, or another per-agent
-vector) is within 10 % + ``tol`` of the offline one. Over ROS a neighbour's sample may
-arrive a period later or earlier than offline (real delivery times), so the two runs
-differ by a little, never by a different behaviour.
+agent's RMS over a window of ``|e_i(t)|`` is within 10 % + ``tol`` of the offline one.
 """
 
+from ft_formation.report.parity import per_agent_rms, TOLERANCE, within_rule
 import numpy as np
 
 
-def per_agent_rms(values: np.ndarray, window: np.ndarray) -> np.ndarray:
-    """Return, per agent, the RMS over ``window`` of the norm of ``values[agent, tick, :]``."""
-    norm = np.linalg.norm(values[:, window], axis=2)
-    return np.sqrt(np.nanmean(norm ** 2, axis=1))
-
-
 def assert_rms_parity(ros: np.ndarray, off: np.ndarray, window: np.ndarray,
-                      tol: float = 0.02) -> None:
+                      tol: float = TOLERANCE) -> None:
     """Assert the parity rule on per-agent arrays ``(agents, ticks, dim)`` of both runs."""
     a, b = per_agent_rms(ros, window), per_agent_rms(off, window)
-    assert np.all(np.abs(a - b) <= 0.10 * b + tol), (a, b)
+    assert within_rule(a, b, tol), (a, b)
 
 
 def require_real_time(bag_dir, agents: int, ticks: int) -> dict:

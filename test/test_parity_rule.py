@@ -43,3 +43,13 @@ def test_the_rms_rule_holds_within_ten_percent_and_fails_beyond():
         assert_rms_parity(off * 1.15, off, window)
     with pytest.raises(AssertionError):
         assert_rms_parity(off * 0.85, off, window)
+
+
+def test_missing_or_non_finite_values_fail_the_rule():
+    from ft_formation.report.parity import within_rule
+    assert within_rule([1.0, 2.0], [1.0, 2.0])
+    assert not within_rule([], [])
+    assert not within_rule([1.0], [1.0, 2.0])
+    assert not within_rule([None, 2.0], [1.0, 2.0])
+    assert not within_rule([np.nan, 2.0], [1.0, 2.0])
+    assert not within_rule([1.0, 2.0], [1.0, np.inf])

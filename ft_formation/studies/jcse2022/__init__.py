@@ -34,12 +34,12 @@ PAPER = Paper(
 
 
 def _report(study, case, out, bags, options):
-    """Write one case's report from offline runs of its three variants."""
+    """Write one case's report from offline runs of its variants (and their ROS bags)."""
     from ft_formation.studies.jcse2022.report import VARIANTS, write_report
     paths = {variant: study.scenario(case, variant) for variant in VARIANTS}
     return write_report(paths, Path(out), f'ft-formation reproduce {study.name} --case {case}',
                         duration=options.duration, design=options.design,
-                        progress=options.progress)
+                        progress=options.progress, bags=bags)
 
 
 STUDY = Study(

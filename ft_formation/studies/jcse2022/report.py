@@ -32,9 +32,10 @@ from ft_formation.design.delay_fe_ftc_scenario import follower_data, run as run_
 from ft_formation.design.delay_roots import (
     ftc_closed_loop, observer_error_system, rightmost_roots)
 from ft_formation.report.plot import save_figure
+from ft_formation.studies.jcse2022.ros_runs import ros_rows
 import numpy as np
 
-__all__ = ['case_metrics', 'l2_ratios', 'loop_roots', 'write_report']
+__all__ = ['case_metrics', 'l2_ratios', 'loop_roots', 'tracking_error', 'write_report']
 
 #: The variants of a case, in report order.
 VARIANTS = ('printed', 'signfixed', 'designed', 'signfixed_noftc')
@@ -53,7 +54,7 @@ def _run(scenario, duration):
         return simulate(scenario, duration=duration)
 
 
-def _outputs(trace) -> np.ndarray:
+def tracking_error(trace) -> np.ndarray:
     """Return the tracking error ``max_k |y_i - y_0|`` per follower and tick (N-1, K)."""
     y = np.asarray(trace.x)[:, :, 1:]
     return np.abs(y[1:] - y[0][None]).max(axis=2)
@@ -74,7 +75,7 @@ def case_metrics(trace) -> dict:
         size = np.abs(trace.f_true[agent - 1, t >= 10.5, 0]).max()
         bad = np.flatnonzero((np.abs(ef[agent - 1]) > 0.05 * size) & win)
         settle[agent] = float(t[bad[-1]] - 10.0) if bad.size else 0.0
-    err = _outputs(trace)
+    err = tracking_error(trace)
     return {
         'fault_size': {a: float(np.abs(trace.f_true[a - 1, :, 0]).max()) for a in FAULTY},
         'settling_s': settle,
@@ -224,11 +225,12 @@ def _designed_certificate() -> list[str]:
 
 
 def write_report(paths: dict, out: Path, command: str, duration=None, design: bool = True,
-                 progress=print) -> Path:
+                 progress=print, bags: dict | None = None) -> Path:
     """
     Run the variants ``paths`` (``{variant: scenario path}``) and write ``out/report.md``.
 
-    Returns the report's path.
+    ``bags`` (``{variant: bag directory}``, ``reproduce --ros``): ROS runs of variants,
+    compared with their offline runs (``ros_runs.py``). Returns the report's path.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -289,6 +291,7 @@ def write_report(paths: dict, out: Path, command: str, duration=None, design: bo
              '## Design (Theorems 1-2, forms (27) and (43), exact recovery)', '']
     text += [f'    {line}' for line in lines] or ['(skipped)']
     text += _designed_certificate()
+    text += ros_rows(bags or {}, scenarios, traces, FAULTY, duration)
     text += ['', '## Figures', ''] + [f'![{n}]({n})' for n in figures]
     path = out / 'report.md'
     path.write_text('\n'.join(text) + '\n')
