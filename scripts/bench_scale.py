@@ -206,6 +206,7 @@ def main(argv=None) -> int:
                 print(f'{n:3d} x {rate:5.0f} Hz: the run failed: {ros["error"][-200:]}')
                 continue
             row['parity'] = parity(ros, off)
+            # The issue's target is the 30 x 100 Hz row; every row is held to the same rule.
             target = (ros['lag_p99'] <= 2 * bare['lag_p99'] and ros['late'] <= 0.01
                       and row['parity'])
             print(f'{n:3d} x {rate:5.0f} Hz in {processes:2d} processes: ft_formation lag '
@@ -217,7 +218,9 @@ def main(argv=None) -> int:
                   f'late {bare["late"]:.1%}; loss ROS {ros["loss_rate"]:.3f} offline '
                   f'{off["loss_rate"]:.3f}, expired ROS {_fraction(ros["expired_fraction"])} '
                   f'offline {_fraction(off["expired_fraction"])}; RMS parity '
-                  f'{"yes" if row["parity"] else "NO"}; target {"met" if target else "NOT met"}',
+                  f'{"yes" if row["parity"] else "NO"}; rule (p99 <= 2 x bare, <= 1 % late, '
+                  f'parity) {"met" if target else "NOT met"}'
+                  f'{" <- the target row" if (n, rate) == (30, 100.0) else ""}',
                   flush=True)
     (out / 'results.json').write_text(json.dumps(results, indent=1) + '\n')
     print(f'wrote {out / "results.json"}')
