@@ -16,20 +16,27 @@ def assert_rms_parity(ros: np.ndarray, off: np.ndarray, window: np.ndarray,
     assert within_rule(a, b, tol), (a, b)
 
 
-def require_real_time(bag_dir, agents: int, ticks: int) -> dict:
+def require_real_time(run_dir, agents: int, ticks: int) -> dict:
     """
     Return the run's agent timing; skip, with the figures, when it fell behind real time.
 
     Parity presupposes real time: an agent that runs its ticks late uses neighbour
     samples that expired, which the offline engine never does (issue 12). What must
     hold on any machine is asserted first: every one of ``agents`` agents reported its
-    timing and ran all its ``ticks`` ticks.
+    timing (at most ``ticks`` ticks: its last report may precede its last tick by up to
+    the one-second diagnostics period) and the recorder has every agent's last tick
+    (``summary.json``). ``run_dir`` is the run script's ``--out``.
     """
+    import json
+    from pathlib import Path
     from ft_formation.report.bag import agent_timing, LATE_SHARE_LIMIT
     import pytest
-    timing = agent_timing(bag_dir)
+    run_dir = Path(run_dir)
+    timing = agent_timing(run_dir / 'bag')
     assert len(timing['per_agent']) == agents, timing
-    assert all(e.get('ticks') == ticks for e in timing['per_agent'].values()), timing
+    assert all(0 < e.get('ticks', 0) <= ticks for e in timing['per_agent'].values()), timing
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['recorder']['last_tick_missing'] == [], summary['recorder']
     if timing['fell_behind']:
         pytest.skip(f"the machine did not keep real time: {timing['late_fraction']:.1%} of "
                     f'the ticks ran late (limit {LATE_SHARE_LIMIT:.0%}), worst '

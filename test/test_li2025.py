@@ -125,7 +125,7 @@ def test_the_redundant_team_over_ros_as_offline(tmp_path):
                           capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     scenario = with_duration(load_scenario(path), SHORT)
-    require_real_time(out / 'bag', 10, int(round(SHORT / scenario.dt)) + 1)
+    require_real_time(out, 10, int(round(SHORT / scenario.dt)) + 1)
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     offline = simulate(scenario)
     window = ros.t > 1.0

@@ -1,5 +1,7 @@
 """The parity helpers of the integration tests (test/parity.py), offline."""
 
+import json
+
 from ft_formation.report import bag
 import numpy as np
 from parity import assert_rms_parity, require_real_time
@@ -15,24 +17,32 @@ def _timing(late: int, ticks=(101, 101)) -> dict:
             'fell_behind': 2 * late / total > bag.LATE_SHARE_LIMIT}
 
 
-def test_a_run_in_real_time_passes(monkeypatch):
-    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=1))
-    assert require_real_time('bag', 2, 101)['fell_behind'] is False
+def _run(tmp_path, missing=()):
+    (tmp_path / 'summary.json').write_text(json.dumps(
+        {'recorder': {'last_tick_missing': list(missing)}}))
+    return tmp_path
 
 
-def test_a_run_that_fell_behind_skips_with_its_figures(monkeypatch):
+def test_a_run_in_real_time_passes(monkeypatch, tmp_path):
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=0, ticks=(101, 95)))
+    assert require_real_time(_run(tmp_path), 2, 101)['fell_behind'] is False
+
+
+def test_a_run_that_fell_behind_skips_with_its_figures(monkeypatch, tmp_path):
     monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=30))
     with pytest.raises(pytest.skip.Exception, match=r'29\.7% of the ticks ran late'):
-        require_real_time('bag', 2, 101)
+        require_real_time(_run(tmp_path), 2, 101)
 
 
-def test_a_missing_agent_or_tick_fails_even_when_slow(monkeypatch):
+def test_a_missing_agent_or_last_tick_fails_even_when_slow(monkeypatch, tmp_path):
     monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=30))
     with pytest.raises(AssertionError):
-        require_real_time('bag', 3, 101)            # an agent did not report
-    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=0, ticks=(101, 99)))
+        require_real_time(_run(tmp_path), 3, 101)   # an agent did not report
     with pytest.raises(AssertionError):
-        require_real_time('bag', 2, 101)            # an agent stopped early
+        require_real_time(_run(tmp_path, missing=[2]), 2, 101)   # its last tick is missing
+    monkeypatch.setattr(bag, 'agent_timing', lambda path: _timing(late=0, ticks=(101, 102)))
+    with pytest.raises(AssertionError):
+        require_real_time(_run(tmp_path), 2, 101)   # more ticks than the run has
 
 
 def test_the_rms_rule_holds_within_ten_percent_and_fails_beyond():

@@ -59,7 +59,7 @@ def traces(ros_run, scenario):
 
 
 def test_followers_track_and_match_the_engine(ros_run, traces, scenario):
-    require_real_time(ros_run / 'bag', 4, int(round(DURATION / scenario.dt)) + 1)
+    require_real_time(ros_run, 4, int(round(DURATION / scenario.dt)) + 1)
     ros, offline = traces
     t_end = int(round(DURATION / scenario.dt))
     for row in (1, 2, 3):
