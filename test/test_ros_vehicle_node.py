@@ -225,7 +225,8 @@ def test_the_restarted_agent_rejoins_and_gets_back_in_formation(run, traces):
 
     "Up": the new agent node's ready line; "under control": the first step of vehicle 3
     after the kill that used the agent's own command (from the bag). From then on its
-    formation error (its vehicle drifted under the held command) contracts.
+    formation error (its vehicle drifted under the held command) contracts, or ends at
+    the noise level of the team.
     """
     out, start = run
     scenario, ros, _ = traces
@@ -261,8 +262,13 @@ def test_the_restarted_agent_rejoins_and_gets_back_in_formation(run, traces):
     late = ros.t > DURATION - 4.0
     assert np.isfinite(ros.x[2, late, 0]).mean() > 0.95   # and (nearly) all at the end
     at_back = np.nanmax(err[2, (ros.t >= back) & (ros.t < back + 1.0)])
-    end = np.nanmax(err[2, ros.t > DURATION - 2.0])
-    assert end <= 0.25 * at_back, (at_back, end)
+    final = ros.t > DURATION - 2.0
+    end = np.nanmax(err[2, final])
+    # Back in formation: its error contracts to a quarter of what the drift left, or (a
+    # quick rejoin leaves little drift: 0.017 seen, with the team itself still at 0.05)
+    # it ends within 1.5 x the noise level of the agents that were never killed.
+    others = np.nanmax(err[[0, 1, 3, 4, 5]][:, final])
+    assert end <= max(0.25 * at_back, 1.5 * others), (at_back, end, others)
 
 
 def test_every_vehicle_publishes_its_odometry(run):
