@@ -31,10 +31,10 @@ def within_rule(ros, off, tol: float = TOLERANCE) -> bool:
 
     Missing (None) or non-finite values, or no agents at all, fail the rule.
     """
-    pairs = list(zip(ros, off))
-    if not pairs or len(list(ros)) != len(list(off)):
+    ros, off = list(ros), list(off)
+    if not ros or len(ros) != len(off):
         return False
-    for r, o in pairs:
+    for r, o in zip(ros, off):
         if r is None or o is None or not (np.isfinite(r) and np.isfinite(o)):
             return False
         if abs(r - o) > RELATIVE * o + tol:

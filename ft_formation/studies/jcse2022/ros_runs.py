@@ -17,7 +17,8 @@ run here); the parity rule is the package's own (integration tests, ``bench_scal
 
 from __future__ import annotations
 
-from ft_formation.core.engine import STATE_BOUND
+from ft_formation.core.engine import STATE_BOUND, with_duration
+from ft_formation.report.parity import per_agent_rms, within_rule
 import numpy as np
 
 __all__ = ['escape_time', 'ros_rows']
@@ -59,9 +60,8 @@ def ros_rows(bags: dict, scenarios: dict, traces: dict, faulty, duration=None) -
     ``bags``: ``{variant: bag directory}``; ``scenarios`` and ``traces``: the variants'
     scenarios and offline traces (same duration as the ROS runs); ``faulty``: agent ids.
     """
-    from ft_formation.core.engine import with_duration
+    # Read at call time: report.py imports this module, and the tests stand in for bags.
     from ft_formation.report.bag import scenario_trace_from_bag
-    from ft_formation.report.parity import per_agent_rms, within_rule
     from ft_formation.studies.jcse2022.report import tracking_error
     if not bags:
         return []
