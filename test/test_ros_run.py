@@ -17,6 +17,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'params' / 'default.yaml'
 DURATION = 16.0
+START_DELAY = 4.0
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -35,7 +36,7 @@ def ros_run(tmp_path_factory):
     env = isolated_ros_env()
     proc = subprocess.run(
         ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
-         '--duration', str(DURATION), '--out', str(out), '--start-delay', '4'],
+         '--duration', str(DURATION), '--out', str(out), '--start-delay', str(START_DELAY)],
         env=env, capture_output=True, text=True, timeout=240)
     if proc.returncode != 0:
         logs = ''.join(f'\n--- {p.name}\n' + p.read_text()[-1500:]
@@ -195,14 +196,14 @@ def test_the_manager_wakes_for_its_switches_not_every_few_ms(ros_run, scenario):
     import json
     import math
     from ft_formation.core.engine import switching_path
-    from ft_formation.nodes.topology_manager import LONGEST_WAIT
+    from ft_formation.nodes.topology_manager import ANNOUNCE_LEAD, LONGEST_WAIT
     from ft_formation.report.bag import last_diagnostics
     out, _ = ros_run
     start = json.loads((out / 'logs' / 'origin.json').read_text())['start_time']
     stamp, values = last_diagnostics(out / 'bag')['topology_manager']
     k, calls = int(values['switches']), int(values['timer_calls'])
-    since_fixed = stamp - start + 4.0                          # --start-delay 4
+    since_fixed = stamp - start + START_DELAY
     assert k >= 1, values
-    announced = switching_path(scenario).times[k] - 0.25 + 4.0  # announce_lead 0.25
+    announced = switching_path(scenario).times[k] - ANNOUNCE_LEAD + START_DELAY
     assert math.floor(announced / LONGEST_WAIT) - 1 <= calls, (calls, announced)
     assert calls <= math.ceil(since_fixed / LONGEST_WAIT) + k + 2, (calls, since_fixed, k)

@@ -51,6 +51,8 @@ def read_origin(path: str) -> float | None:
     return value if math.isfinite(value) and value > 0.0 else None
 
 
+#: Default of ``announce_lead``: how long before its time a switch is announced (s).
+ANNOUNCE_LEAD = 0.25
 #: Longest wait between two calls of the announcement timer (s): a long mode still gets a
 #: call now and then, so a wall-clock step cannot postpone a switch by more than this.
 LONGEST_WAIT = 1.0
@@ -90,7 +92,7 @@ class TopologyManager(Node):
         # the switch time): every process then changes mode at the same scenario time,
         # as seed 000's mode-dependent gains K_sigma(t) assume, whatever the transport
         # latency. 0 announces a switch when it happens.
-        self.lead = float_param(self, 'announce_lead', 0.25)
+        self.lead = float_param(self, 'announce_lead', ANNOUNCE_LEAD)
         self.path = switching_path(self.scenario)
         given = float_param(self, 'start_time', 0.0)
         origin_file = str_param(self, 'origin_file', '')
