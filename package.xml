@@ -27,7 +27,8 @@
     cvxpy, clarabel, scs, rosbags and mcap have no rosdep key (python3-cvxpy-pip is
     end-of-life in rosdistro): they are installed by scripts/setup.sh from
     scripts/requirements.txt into the project's venv. So is osqp, the QP solver of the
-    run-time allocator fault_weighted_qp (a direct dependency, not only cvxpy's).
+    run-time allocator fault_weighted_qp (a direct dependency, not only cvxpy's). So is
+    distributed (Dask), which runs Monte Carlo batches and design sweeps on a cluster.
   -->
 
   <test_depend>ament_flake8</test_depend>

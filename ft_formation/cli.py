@@ -8,6 +8,7 @@ naming the file, the key and what is wrong).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -27,6 +28,18 @@ def _settle_band(args) -> None:
     band = getattr(args, 'settle_band', None)
     if band is not None and not (band > 0.0 and band != float('inf')):
         raise ConfigError('--settle-band', f'must be a finite number > 0, got {band}')
+
+
+def _one_blas_thread() -> None:
+    """
+    Give this process (and the workers it starts) one BLAS thread, if numpy is not loaded.
+
+    The batch's small products spin idle threads on a shared machine (a 8x8 expm took
+    16 ms instead of 0.03 ms with the default threads), and a sweep's points must run
+    with the same BLAS in the pool as on a cluster's workers to give the same numbers.
+    """
+    if 'numpy' not in sys.modules:
+        os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 
 def cmd_simulate(args) -> int:
@@ -59,10 +72,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_montecarlo(args) -> int:
     """Run a scenario over K seeds; write montecarlo.json, bands.npz, montecarlo.png."""
-    if 'numpy' not in sys.modules:
-        # One BLAS thread: the batch's small products spin idle threads on a shared
-        # machine (a 8x8 expm took 16 ms instead of 0.03 ms with the default threads).
-        os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+    _one_blas_thread()
     from ft_formation.core import montecarlo
     from ft_formation.core.engine import with_duration
     from ft_formation.report.montecarlo import ProgressBar, write_outputs
@@ -72,6 +82,9 @@ def cmd_montecarlo(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError('--workers', f'must be >= 1, got {args.workers}')
     montecarlo.seed_list(args.runs, args.seeds, args.seed_start)   # bad ones before the load
+    if args.cluster is not None:
+        from ft_formation.cluster import check_address, open_mapper
+        check_address(args.cluster)
     scenario = _load(args.scenario)
     seeds = montecarlo.seed_list(args.runs, args.seeds, args.seed_start, scenario.seed)
     scenario = with_duration(scenario, args.duration)
@@ -79,9 +92,15 @@ def cmd_montecarlo(args) -> int:
     started = time.perf_counter()
     print(f'monte carlo of {scenario.name!r}: {len(seeds)} runs of {scenario.duration:g} s, '
           f'seeds {seeds[0]}..{seeds[-1]}', flush=True)
-    bar = ProgressBar(len(seeds))
-    results, how = montecarlo.run_all(scenario, seeds, workers=args.workers, progress=bar)
-    bar.close()
+    with contextlib.ExitStack() as stack:
+        mapper = None
+        if args.cluster is not None:
+            print(f'  starting / joining the Dask cluster {args.cluster}', flush=True)
+            mapper = stack.enter_context(open_mapper(args.cluster, args.workers))
+        bar = ProgressBar(len(seeds))
+        results, how = montecarlo.run_all(scenario, seeds, workers=args.workers, progress=bar,
+                                          mapper=mapper)
+        bar.close()
     print(f'  computed by {how}', flush=True)
     wall = time.perf_counter() - started
     t = np.arange(results[0].error_norm.size) * scenario.dt
@@ -297,7 +316,8 @@ def _design_method(path: str):
 
 #: Options of ``ft-formation design`` that only some design methods read.
 _DESIGN_OPTIONS = {'theorem': '--theorem', 'min_gamma': '--min-gamma',
-                   'max_tau': '--max-tau', 'gamma': '--gamma', 'tau_bar': '--tau-bar'}
+                   'max_tau': '--max-tau', 'gamma': '--gamma', 'tau_bar': '--tau-bar',
+                   'sweep_tau': '--sweep-tau', 'cluster': '--cluster', 'workers': '--workers'}
 
 
 def cmd_design(args) -> int:
@@ -312,6 +332,8 @@ def cmd_design(args) -> int:
         return 0
     if not args.scenario:
         raise ConfigError('design', 'give a SCENARIO (or --list)')
+    if args.sweep_tau:
+        _one_blas_thread()
     method = registry.lookup(_design_method(args.scenario), args.scenario)
     stray = [name for name in _DESIGN_OPTIONS
              if getattr(args, name) and name not in method.options]
@@ -344,7 +366,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed-start', help="first seed of S, S+1, ... (default the scenario's)")
     p.add_argument('--out', help='output directory (default runs/<name>-montecarlo)')
     p.add_argument('--duration', type=float, help='override the scenario duration (s)')
-    p.add_argument('--workers', type=int, help='processes of the pool (default: the cores)')
+    p.add_argument('--workers', type=int,
+                   help='processes of the pool or of the local cluster (default: the cores)')
+    p.add_argument('--cluster', metavar='ADDRESS',
+                   help="run on Dask: 'local' (a cluster of --workers processes) or a "
+                        'scheduler address tcp://host:port')
     p.set_defaults(func=cmd_montecarlo)
     p = sub.add_parser('check', help='validate a scenario and its gains')
     p.add_argument('scenario')
@@ -404,6 +430,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-tau', action='store_true', help='largest tau_bar (bisection)')
     p.add_argument('--gamma', type=float, help='override design.gamma')
     p.add_argument('--tau-bar', type=float, help='override design.tau_bar (s)')
+    p.add_argument('--sweep-tau', metavar='A:B:N',
+                   help='smallest gamma at N delay bounds from A to B (or v1,v2,...); '
+                        'writes a JSON table (--out) instead of gains')
+    p.add_argument('--cluster', metavar='ADDRESS',
+                   help="sweep on Dask: 'local' or a scheduler address tcp://host:port")
+    p.add_argument('--workers', type=int, help='processes of the sweep (default: the cores)')
     p.set_defaults(func=cmd_design)
     return parser
 

@@ -5,7 +5,9 @@ Benchmark of ``ft-formation montecarlo`` on ``params/default.yaml`` (40 s, 50 Hz
 Prints, measured in the same run: the single-run loop (``simulate`` seed after seed, in
 this process) on a few runs, the same runs through the process pool of single runs,
 and the vectorised batch path on ``--runs`` runs (default 1000, the whole batch, timed
-as ``ft-formation montecarlo`` runs it: set-up, runs and per-run numbers); per path the
+as ``ft-formation montecarlo`` runs it: set-up, runs and per-run numbers), in this
+machine's process pool and on a local Dask cluster (``--cluster local``: the cluster's
+start and stop included; its CPU counts once the workers have exited); per path the
 wall time, runs/s, microseconds per agent-step and the time of 1000 runs (measured for
 the batch, extrapolated for the others). Target (issue 12, item 3): 1000 runs <= 60 s
 on this 2-core machine. The CPU column (this process and its workers) shows how much of
@@ -46,6 +48,13 @@ def _timed(call):
     return time.perf_counter() - wall, _cpu() - cpu
 
 
+def _on_dask(montecarlo, scenario, seeds, workers) -> None:
+    """Run the batch on a local Dask cluster, its start and stop included (as the command)."""
+    from ft_formation.cluster import open_mapper
+    with open_mapper('local', workers) as mapper:
+        montecarlo.run_batch(scenario, seeds, mapper=mapper)
+
+
 def main(argv=None) -> int:
     """Run the benchmark and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
@@ -71,7 +80,9 @@ def main(argv=None) -> int:
             (f'pool of single runs ({workers} proc.)', args.baseline,
              _timed(lambda: montecarlo.run_pool(scenario, base, workers=workers))),
             (f'vectorised batch ({workers} proc.)', args.runs,
-             _timed(lambda: montecarlo.run_batch(scenario, seeds, workers=workers)))]
+             _timed(lambda: montecarlo.run_batch(scenario, seeds, workers=workers))),
+            (f'batch on Dask (local, {workers} workers)', args.runs,
+             _timed(lambda: _on_dask(montecarlo, scenario, seeds, workers)))]
     print(f'montecarlo benchmark: {scenario.name}, {scenario.n_agents} agents, '
           f'{scenario.duration:g} s at {scenario.rate:g} Hz ({ticks} ticks), '
           f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS")}, '

@@ -10,10 +10,11 @@ paths of the same scenario.
 This module holds the seed list, the per-run record (:func:`run_record`, read from the
 run's :class:`~ft_formation.core.run_trace.Trace` with the same metrics as
 ``summary.json``), the batch path (:func:`run_batch`, the vectorised engine
-:mod:`ft_formation.core.batch_engine` in chunks of runs), the process-pool loop over
-single runs (:func:`run_pool`, for scenarios the batch path does not take) and the choice
-between them (:func:`run_all`). The aggregate, bands and files are in
-:mod:`ft_formation.report.montecarlo`.
+:mod:`ft_formation.core.batch_engine` in chunks of runs), the loop over single runs
+(:func:`run_pool`, for scenarios the batch path does not take), the choice between them
+(:func:`run_all`) and the mapper that spreads the work over this machine's processes
+(:class:`PoolMapper`; :mod:`ft_formation.cluster` has the one for Dask). The
+aggregate, bands and files are in :mod:`ft_formation.report.montecarlo`.
 """
 
 from __future__ import annotations
@@ -163,22 +164,42 @@ def run_record(trace, scenario, seed: int) -> RunResult:
     return RunResult(metrics.jsonable(record), norm)
 
 
-# Worker state of the process pool: the base scenario and horizon, set once per worker.
-_WORKER: dict = {}
+def run_seed(seed: int, scenario, duration=None) -> RunResult:
+    """
+    Run ``scenario`` with ``seed`` through the single-run engine; return its record.
 
-
-def _init_worker(scenario, duration) -> None:
-    _WORKER['scenario'], _WORKER['duration'] = scenario, duration
-
-
-def _run_seed(seed: int) -> RunResult:
-    """Run the worker's scenario with ``seed`` through the single-run engine."""
+    A pure function of its arguments (no worker state), so any mapper (this machine's
+    process pool, a Dask cluster) can call it.
+    """
     from ft_formation.core.engine import simulate, with_duration, with_seed
-    scenario = with_seed(with_duration(_WORKER['scenario'], _WORKER['duration']), seed)
+    scenario = with_seed(with_duration(scenario, duration), seed)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
         trace = simulate(scenario)
     return run_record(trace, scenario, seed)
+
+
+def batch_chunk(part, scenario, plan, ticks=None) -> list:
+    """
+    Run one chunk of seeds on the batch path; return their results in order.
+
+    ``plan`` is the scenario's :class:`~ft_formation.core.batch_engine.BatchPlan` (built
+    once, shared by every chunk); ``ticks(k, total)`` is the optional per-tick progress.
+    A run that left the state bound is rerun alone by the single-run engine (its trace
+    stops there, as ``simulate``'s does).
+    """
+    from ft_formation.core.batch_engine import simulate_batch
+    from ft_formation.core.engine import with_seed
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        traces = simulate_batch(scenario, part, ticks, plan)
+    out = []
+    for seed, trace in zip(part, traces):
+        if trace is None:
+            out.append(run_seed(seed, scenario))
+        else:
+            out.append(run_record(trace, with_seed(scenario, seed), seed))
+    return out
 
 
 def default_workers() -> int:
@@ -189,9 +210,57 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_pool(scenario, seeds, duration=None, workers: int | None = None, progress=None):
+# Worker state of the process pool: the task function and its shared arguments, set
+# once per worker (inherited through fork, not pickled per task).
+_WORKER: dict = {}
+
+
+def _init_shared(fn, shared: tuple) -> None:
+    _WORKER['fn'], _WORKER['shared'] = fn, shared
+
+
+def _call_shared(item):
+    return _WORKER['fn'](item, *_WORKER['shared'])
+
+
+class PoolMapper:
     """
-    Run ``scenario`` once per seed with the single-run engine, in a process pool.
+    Map a task over items in a pool of this machine's processes.
+
+    A *mapper* is what the Monte Carlo runs and the design sweeps are distributed by:
+    ``workers`` (how many tasks run at once, which sets the chunking) and
+    ``in_order(fn, items, shared)``, yielding ``fn(item, *shared)`` in the order of
+    ``items``. This one forks (spawns off POSIX) at most ``workers`` processes;
+    :class:`ft_formation.cluster.DaskMapper` is the same on a Dask cluster.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Processes (default :func:`default_workers`).
+
+    """
+
+    def __init__(self, workers: int | None = None):
+        self.workers = default_workers() if workers is None else max(1, int(workers))
+        self.name = f'process pool of {self.workers}'
+
+    def in_order(self, fn, items, shared: tuple = ()):
+        """Yield ``fn(item, *shared)`` for every item, in order."""
+        items = list(items)
+        if self.workers <= 1 or len(items) <= 1:
+            for item in items:
+                yield fn(item, *shared)
+            return
+        context = multiprocessing.get_context('fork' if os.name == 'posix' else 'spawn')
+        with ProcessPoolExecutor(min(self.workers, len(items)), mp_context=context,
+                                 initializer=_init_shared, initargs=(fn, shared)) as pool:
+            yield from pool.map(_call_shared, items)
+
+
+def run_pool(scenario, seeds, duration=None, workers: int | None = None, progress=None,
+             mapper=None):
+    """
+    Run ``scenario`` once per seed with the single-run engine, over a mapper.
 
     Parameters
     ----------
@@ -202,9 +271,13 @@ def run_pool(scenario, seeds, duration=None, workers: int | None = None, progres
     duration : float, optional
         Override of the scenario's duration (s).
     workers : int, optional
-        Processes (default :func:`default_workers`); 1 runs in this process.
+        Processes of the default mapper, a :class:`PoolMapper` (default
+        :func:`default_workers`); 1 runs in this process.
     progress : callable, optional
         Called as ``progress(done, total)`` after every run.
+    mapper : optional
+        Where the runs go (:class:`PoolMapper` or
+        :class:`ft_formation.cluster.DaskMapper`); overrides ``workers``.
 
     Returns
     -------
@@ -212,119 +285,96 @@ def run_pool(scenario, seeds, duration=None, workers: int | None = None, progres
         In the order of ``seeds``.
 
     """
-    workers = default_workers() if workers is None else int(workers)
     seeds = [int(s) for s in seeds]
+    mapper = mapper or PoolMapper(workers)
     results = []
-    if workers <= 1 or len(seeds) == 1:
-        _init_worker(scenario, duration)
-        for seed in seeds:
-            results.append(_run_seed(seed))
-            if progress is not None:
-                progress(len(results), len(seeds))
-        return results
-    for result in _pool_map(_run_seed, seeds, workers, _init_worker, (scenario, duration)):
+    for result in mapper.in_order(run_seed, seeds, (scenario, duration)):
         results.append(result)
         if progress is not None:
             progress(len(results), len(seeds))
     return results
 
 
-def _pool_map(fn, items: list, workers: int, initializer, initargs: tuple):
-    """Yield ``fn(item)`` in order from a pool of at most ``workers`` processes."""
-    context = multiprocessing.get_context('fork' if os.name == 'posix' else 'spawn')
-    with ProcessPoolExecutor(min(workers, len(items)), mp_context=context,
-                             initializer=initializer, initargs=initargs) as pool:
-        yield from pool.map(fn, items)
-
-
-def _batch_chunk(part) -> list:
-    """Run one chunk of seeds on the batch path (the worker's plan); return its results."""
-    from ft_formation.core.batch_engine import simulate_batch
-    from ft_formation.core.engine import with_seed
-    scenario, plan = _WORKER['scenario'], _WORKER['plan']
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')
-        traces = simulate_batch(scenario, part, _WORKER.get('ticks'), plan)
-    out = []
-    for seed, trace in zip(part, traces):
-        if trace is None:        # left the state bound: the single run says where
-            out.append(_run_seed(seed))
-        else:
-            out.append(run_record(trace, with_seed(scenario, seed), seed))
-    return out
-
-
-def _init_batch_worker(scenario, plan) -> None:
-    _init_worker(scenario, None)
-    _WORKER['plan'] = plan
-    _WORKER['ticks'] = None
-
-
-def run_batch(scenario, seeds, duration=None, workers: int | None = None,
-              chunk: int = BATCH_CHUNK, progress=None):
+def chunk_parts(seeds: list, chunk: int, workers: int) -> list:
     """
-    Run ``scenario`` once per seed on the batch path, ``chunk`` runs at a time.
+    Return the chunks of ``seeds`` the batch path runs, in order.
 
-    With ``workers > 1`` the chunks are shared by a process pool (each process runs whole
-    chunks, vectorised). A run that leaves the state bound is rerun alone by the
-    single-run engine (its trace stops there, as ``simulate``'s does). Arguments and
-    result as :func:`run_pool`.
+    At most ``chunk`` runs each, evenly sized, and a multiple of ``workers`` chunks when
+    there are enough runs, so that no worker gets a short last one while another idles.
+    The split depends only on its three arguments: the same split, hence the same
+    arithmetic, on any mapper with the same ``workers``.
     """
-    from ft_formation.core.batch_engine import BatchPlan
-    from ft_formation.core.engine import with_duration
-    scenario = with_duration(scenario, duration)
-    seeds = [int(s) for s in seeds]
     size = max(1, int(chunk))
-    workers = default_workers() if workers is None else int(workers)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')
-        plan = BatchPlan(scenario)
-    # Even chunks: no worker gets a short last one while the other idles.
     count = max(1, -(-len(seeds) // size))
     if workers > 1:
         count = max(count, min(workers, len(seeds)))
         count = -(-count // workers) * workers if len(seeds) >= workers * 2 else count
     bounds = np.linspace(0, len(seeds), count + 1).round().astype(int)
-    parts = [seeds[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    return [seeds[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def run_batch(scenario, seeds, duration=None, workers: int | None = None,
+              chunk: int = BATCH_CHUNK, progress=None, mapper=None):
+    """
+    Run ``scenario`` once per seed on the batch path, ``chunk`` runs at a time.
+
+    With several workers the chunks are shared by the mapper (each worker runs whole
+    chunks, vectorised; the split is :func:`chunk_parts`). Arguments and result as
+    :func:`run_pool`.
+    """
+    from ft_formation.core.batch_engine import BatchPlan
+    from ft_formation.core.engine import with_duration
+    scenario = with_duration(scenario, duration)
+    seeds = [int(s) for s in seeds]
+    workers = mapper.workers if mapper is not None else (
+        default_workers() if workers is None else int(workers))
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        plan = BatchPlan(scenario)
+    parts = chunk_parts(seeds, chunk, workers)
     results = []
-    if workers <= 1 or len(parts) == 1:
-        _init_batch_worker(scenario, plan)
+    if mapper is None and (workers <= 1 or len(parts) == 1):
         for part in parts:
             done = len(results)
 
             def ticks(k, total, done=done, n=len(part)):
                 if progress is not None:      # the chunk's share, as its ticks go by
                     progress(done + 0.9 * n * k / total, len(seeds))
-            _WORKER['ticks'] = ticks
-            results.extend(_batch_chunk(part))
+            results.extend(batch_chunk(part, scenario, plan, ticks))
             if progress is not None:
                 progress(len(results), len(seeds))
         return results
-    for chunk_results in _pool_map(_batch_chunk, parts, workers, _init_batch_worker,
-                                   (scenario, plan)):
+    mapper = mapper or PoolMapper(workers)
+    for chunk_results in mapper.in_order(batch_chunk, parts, (scenario, plan)):
         results.extend(chunk_results)
         if progress is not None:
             progress(len(results), len(seeds))
     return results
 
 
-def run_all(scenario, seeds, duration=None, workers=None, progress=None):
+def run_all(scenario, seeds, duration=None, workers=None, progress=None, mapper=None):
     """
     Run every seed on the batch path when the scenario allows it, else in the pool.
+
+    ``mapper`` (optional) distributes the work instead of this machine's pool, e.g. a
+    :class:`ft_formation.cluster.DaskMapper`.
 
     Returns
     -------
     tuple
         ``(results, how)``: the :class:`RunResult` list in seed order and one line
-        saying which path ran and, for the pool, why the batch path could not.
+        saying which path ran, where, and, for the single runs, why the batch path could
+        not.
 
     """
     from ft_formation.core.batch_engine import batch_support
     from ft_formation.core.engine import with_duration
     reason = batch_support(with_duration(scenario, duration))
+    where = f' on a {mapper.name}' if mapper is not None else ''
     if reason is None and max(int(s) for s in seeds) < 2 ** 32:
-        return (run_batch(scenario, seeds, duration, workers, progress=progress),
-                'vectorised batch (core/batch_engine.py)')
+        return (run_batch(scenario, seeds, duration, workers, progress=progress,
+                          mapper=mapper),
+                f'vectorised batch (core/batch_engine.py){where}')
     reason = reason or 'a seed of more than 32 bits'
-    return (run_pool(scenario, seeds, duration, workers, progress),
-            f'process pool over single runs: no batch path for {reason}')
+    return (run_pool(scenario, seeds, duration, workers, progress, mapper),
+            f'single runs{where or " in a process pool"}: no batch path for {reason}')

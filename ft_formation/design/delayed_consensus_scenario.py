@@ -11,7 +11,9 @@ What ``ft-formation design SCENARIO`` runs for the ``design.method`` values of
 numpy, print the gains and write them (``core/gains_file.py``, ``write_gains_file``, for
 the ``delayed_consensus_tracker`` controller). Command-line options: ``--theorem`` (1, 2,
 3: the method of that theorem), ``--min-gamma`` (one SDP), ``--max-tau`` (bisection),
-``--gamma``, ``--tau-bar``, ``--out``.
+``--gamma``, ``--tau-bar``, ``--out``; ``--sweep-tau A:B:N`` (the smallest gamma at each
+delay bound of a grid, :mod:`ft_formation.design.sweep`, on this machine's processes or,
+with ``--cluster``, on Dask) writes a JSON table instead of gains.
 
 References
 ----------
@@ -32,7 +34,8 @@ import numpy as np
 
 __all__ = ['run']
 
-_OPTIONS = ('theorem', 'min_gamma', 'max_tau', 'gamma', 'tau_bar')
+_OPTIONS = ('theorem', 'min_gamma', 'max_tau', 'gamma', 'tau_bar', 'sweep_tau', 'cluster',
+            'workers')
 
 
 def _say(msg: str) -> None:
@@ -54,6 +57,38 @@ def _print_result(res) -> None:
     for m, (k1, k2) in enumerate(zip(res.K1s, res.K2s)):
         print(f'mode {m + 1}: K1 = {np.array2string(k1, precision=4, suppress_small=True)}')
         print(f'        K2 = {np.array2string(k2, precision=4, suppress_small=True)}')
+
+
+def _run_sweep(name: str, problem, theorem: int, taus: list, args) -> int:
+    """Print and write the table of the smallest gamma over a grid of delay bounds."""
+    import contextlib
+    import json
+    from pathlib import Path
+    from ft_formation.core.montecarlo import PoolMapper
+    from ft_formation.design import sweep
+    out = Path(args.out or f'runs/{name}-tau-sweep.json')
+    with contextlib.ExitStack() as stack:
+        if args.cluster:
+            from ft_formation.cluster import open_mapper
+            mapper = stack.enter_context(open_mapper(args.cluster, args.workers))
+        else:
+            mapper = PoolMapper(args.workers)
+        print(f'sweep of tau_bar over {len(taus)} points on a {mapper.name}', flush=True)
+        print(f'  {"tau_bar":>9} {"min gamma":>11} {"margin":>11}  solver', flush=True)
+
+        def show(row):
+            gamma = f'{row["min_gamma"]:11.5g}' if row['feasible'] else f'{"infeasible":>11}'
+            margin = '' if row['margin'] is None else f'{row["margin"]:11.3e}'
+            print(f'  {row["tau_bar"]:9.4g} {gamma} {margin:>11}  {row["solver"]} '
+                  f'{row["status"]} {row["time_s"]:.1f} s {row["reason"]}'.rstrip(), flush=True)
+        rows = sweep.sweep(problem, theorem, taus, mapper, show)
+        where = mapper.name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({'scenario': name, 'method': dc.THEOREM_METHODS[theorem],
+                               'theorem': theorem, 'mu_bar': problem.mu_bar, 'c4': problem.c4,
+                               'where': where, 'points': rows}, indent=1) + '\n')
+    print(f'wrote {out}')
+    return 0 if any(row['feasible'] for row in rows) else 1
 
 
 def run(path: str, args) -> int:
@@ -82,11 +117,27 @@ def run(path: str, args) -> int:
     scenario = load_scenario(path)
     spec = dict(scenario.design or {})
     overrides = {'gamma': args.gamma, 'tau_bar': args.tau_bar}
+    taus = None
+    if getattr(args, 'sweep_tau', None):
+        from ft_formation.design.sweep import parse_grid
+        taus = parse_grid(args.sweep_tau)
+        if args.min_gamma or args.max_tau or args.tau_bar or args.gamma:
+            raise ConfigError('--sweep-tau', 'sweeps tau_bar and minimises gamma at each '
+                                             'point: not with --min-gamma, --max-tau, '
+                                             '--tau-bar, --gamma', path)
+        if args.workers is not None and args.workers < 1:
+            raise ConfigError('--workers', f'must be >= 1, got {args.workers}')
+        if args.cluster:
+            from ft_formation.cluster import check_address
+            check_address(args.cluster)
+        overrides['tau_bar'] = taus[0]          # the grid gives tau_bar, not the file
     if args.theorem:
         overrides['method'] = dc.THEOREM_METHODS[args.theorem]
     problem = dc.DelayedConsensusProblem.from_scenario(scenario, overrides)
     theorem = dc.theorem_of(overrides.get('method') or spec.get('method'), path)
     method = dc.THEOREM_METHODS[theorem]
+    if taus is not None:
+        return _run_sweep(scenario.name, problem, theorem, taus, args)
     if problem.gamma is None and not args.min_gamma:
         raise ConfigError('design.gamma', 'missing required key (or use --min-gamma)', path)
     print(f'design {scenario.name!r}: {method} (seed 000, Theorem {theorem}), '
