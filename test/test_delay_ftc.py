@@ -6,7 +6,6 @@ Runs the study's Case 1 scenarios (``ft_formation/studies/jcse2022/scenarios``) 
 """
 
 import copy
-import os
 from pathlib import Path
 import warnings
 
@@ -19,14 +18,13 @@ from ft_formation.core.vehicles import VehicleLoadContext
 from ft_formation.core.vehicles.linear_state_delay import read as read_model
 from hypothesis import given, settings, strategies as st
 import numpy as np
+from parity import require_real_time
 import pytest
 import yaml
 
 STUDY = Path(__file__).resolve().parents[1] / 'ft_formation' / 'studies' / 'jcse2022'
 SCEN = STUDY / 'scenarios'
 DURATION = 14.0
-#: Cores below which the 500 Hz ROS run is not attempted (it cannot keep real time).
-MIN_CORES_500HZ = 4
 
 
 def _run(name, duration=DURATION, edit=None):
@@ -206,12 +204,6 @@ def test_case1_over_ros_as_offline(tmp_path, fixed):
     against 0.003 typical), so the estimate is compared by its RMS over the late window,
     with a bound on the spike.
     """
-    cores = len(os.sched_getaffinity(0))
-    if cores < MIN_CORES_500HZ:
-        # Measured: every run on 2 cores since stop 15 had 79-100 % of ticks late (then
-        # skipped below after its whole run, about 90 s of suite time each).
-        pytest.skip(f'five agents at 500 Hz need >= {MIN_CORES_500HZ} cores to keep real '
-                    f'time; this machine has {cores}')
     import subprocess
     from ft_formation.core.engine import with_duration
     from ft_formation.launch_util import isolated_ros_env
@@ -223,12 +215,11 @@ def test_case1_over_ros_as_offline(tmp_path, fixed):
                            '--out', str(out), '--start-delay', '4'], env=isolated_ros_env(),
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    timing = __import__('json').loads((out / 'summary.json').read_text())['timing']
-    if timing['late_fraction'] > 0.5:
-        # Five agents at 500 Hz on two cores: catch-up bursts of seconds, after which the
-        # links see other arrival orders than offline. Not a result about the method.
-        pytest.skip(f"the run did not keep 500 Hz: {timing['late_fraction']:.0%} of ticks "
-                    f"late, worst {timing['worst_lateness_s']:.2f} s")
+    # Five agents at 500 Hz on two cores: 0.6-0.8 % of ticks late on a fast day (stop 21),
+    # 79-100 % on the slow days of stops 15-19 (the test was then not run below 4 cores).
+    # Behind real time the links see other arrival orders than offline: not a result
+    # about the method, so the shared rule skips with the figures.
+    require_real_time(out, 5, int(round(DURATION * 500)) + 1)
     scenario = with_duration(load_scenario(SCEN / 'case1_signfixed.yaml'), DURATION)
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     late = _late(ros)
