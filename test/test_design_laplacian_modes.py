@@ -93,20 +93,35 @@ def test_largest_eigenvalue_of_full_lmi_equals_that_of_the_components(
     p = problem(laps, E=0.2 * np.eye(2), G_a=0.3 * np.eye(2),
                 rates_low=np.array([[0.0, 0.2], [0.5, 0.0]]),
                 rates_high=np.array([[0.0, 0.8], [1.1, 0.0]]))
-    if directed and not lm.reduce_mode(laps[0]).exact:
-        return       # complex eigenvalues: not reduced (next test), nothing to check
+    assert lm.reduce_mode(laps[0]).exact
     assert _identity_gap(p, theorem, seed) < 1e-9
 
 
-def test_complex_eigenvalues_are_not_reduced():
-    # Found by the test above: a directed circulant (N = 5, 1- and 2-hop links) whose
-    # hull-vertex components missed the full LMI's largest eigenvalue by 0.11; such a
-    # mode is now solved full size and says why.
+def test_directed_circulant_with_eigenvalues_on_a_vertical_line():
+    # Found by the test above: a directed circulant (N = 5, 1- and 2-hop links) has its
+    # four nonzero eigenvalues on the line Re = 3.59375, equal only up to 2e-15. The hull
+    # was built on the raw floats, which that noise ordered, and kept the interior pair
+    # 3.59 +- 0.52i as the segment's end: its components missed the full LMI's largest
+    # eigenvalue by 0.07-0.78. The hull is now built on the snapped (integer) points.
     lap = ring(5, [1, 2], True, 1.4375)
-    assert lm.is_normal(lap)
+    lam = np.linalg.eigvals(lap)
+    assert lm.is_normal(lap) and np.ptp(lam[np.abs(lam) > 1e-9].real) < 1e-12
     reduction = lm.reduce_mode(lap)
-    assert not reduction.exact and 'complex eigenvalues' in reduction.reason
-    assert lm.reduce_mode(ring(5, [1, 2], False, 1.4375)).exact
+    assert reduction.exact and 'complex' in reduction.reason
+    ends = list(lm.hull_vertices(lam[np.abs(lam) > 1e-9]))
+    assert len(ends) == 1 and ends[0].imag == pytest.approx(np.abs(lam.imag).max())
+    p = problem([lap, ring(5)], E=0.2 * np.eye(2), G_a=0.3 * np.eye(2),
+                rates_low=np.array([[0.0, 0.2], [0.5, 0.0]]),
+                rates_high=np.array([[0.0, 0.8], [1.1, 0.0]]))
+    assert max(_identity_gap(p, 3, seed) for seed in range(4)) < 1e-9
+
+
+def test_vertical_segment_with_rounding_noise_keeps_its_ends():
+    # Companion of the above on the hull alone: four points on Re = 1 whose real parts
+    # differ in the last bits, the interior pair with the larger ones.
+    x = 1.0 + 2.0 ** -50
+    pts = np.array([x + 0.5j, x - 0.5j, 1.0 + 2j, 1.0 - 2j])
+    assert lm.hull_vertices(pts) == [1.0 + 2j]
 
 
 def test_identity_fails_for_a_non_normal_laplacian():
@@ -118,8 +133,8 @@ def test_identity_fails_for_a_non_normal_laplacian():
 
 
 def test_reduced_and_full_designs_agree_on_feasibility_and_gamma():
-    # Two undirected modes (real eigenvalues; complex ones are not reduced, see above).
-    for laps in ([ring(3, weight=2.0), ring(3)],):
+    # Two undirected modes (real eigenvalues), then a directed ring (complex ones).
+    for laps in ([ring(3, weight=2.0), ring(3)], [ring(4, [1], True, 1.5), ring(4)]):
         p = problem(laps, fault=None, deltas=(None, None, None))
         base = s0.design(p, 1, solvers=CLARABEL)
         assert base.feasible, base.reason

@@ -86,27 +86,34 @@ def hull_vertices(points: np.ndarray, tol: float = TOL) -> list[complex]:
         raise ValueError('hull of no points')
     scale = max(1.0, float(np.max(np.abs(pts))))
     snap = tol * scale
-    # Points equal up to ``snap`` share one key; the hull is built on the keys and the
-    # vertices returned are the original points (no rounding of the eigenvalues).
+    # The hull is built on integer keys (the points on a grid of ``snap``), in exact
+    # integer arithmetic, and the vertices returned are the original points (no rounding
+    # of the eigenvalues). On the raw floats, eigenvalues on one vertical line (a
+    # directed circulant's, Re equal up to 2e-15) were ordered by their rounding noise,
+    # and the chain kept an interior point as the "end" of the segment.
     first: dict = {}
     for p in pts:
         first.setdefault((round(p.real / snap), round(p.imag / snap)), p)
-    xy = sorted((p.real, p.imag) for p in first.values())
-    if len(xy) <= 2:
-        hull = xy
+    keys = sorted(first)
+    if len(keys) <= 2:
+        hull = keys
     else:
         def cross(o, a, b):
             return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
         lower: list = []
         upper: list = []
-        for seq, out in ((xy, lower), (xy[::-1], upper)):
-            for p in seq:
-                while len(out) >= 2 and cross(out[-2], out[-1], p) <= snap * scale:
+        for seq, out in ((keys, lower), (keys[::-1], upper)):
+            for k in seq:
+                while len(out) >= 2 and cross(out[-2], out[-1], k) <= 0:
                     out.pop()
-                out.append(p)
+                out.append(k)
         hull = lower[:-1] + upper[:-1]
-    kept = {(x, abs(y) if abs(y) > snap else 0.0) for x, y in hull if y >= -snap}
-    return [complex(x, y) for x, y in sorted(kept)]
+    kept = {}
+    for key in hull:
+        if key[1] >= 0:               # the conjugates of the others are kept ones
+            z = first[key]
+            kept[key] = complex(z.real, abs(z.imag)) if key[1] > 0 else complex(z.real, 0.0)
+    return [kept[k] for k in sorted(kept)]
 
 
 @dataclass
@@ -187,15 +194,9 @@ def reduce_mode(lap: np.ndarray, agents_identical: bool = True,
     if not is_normal(lap):
         return ModeReduction(False, 'L is not normal (L L^T != L^T L: a directed graph that '
                              'is not balanced and circulant-like)', [], lam)
-    if np.any(np.abs(lam.imag) > TOL * scale):
-        # Found by the property test (test_design_laplacian_modes.py): for a normal L with
-        # complex eigenvalues (a directed circulant, e.g. N = 5 with 1- and 2-hop links)
-        # the hull-vertex components missed the full LMI's largest eigenvalue by 0.11, so
-        # the reduction is not taken as exact there until that is understood.
-        return ModeReduction(False, 'L normal with complex eigenvalues (the hull reduction '
-                             'is verified for real eigenvalues only)', [], lam)
     comps = eigen_components(lam)
-    reason = (f'L normal (eigenvalues real), identical agents: {len(comps) - 1} hull '
+    kind = 'complex' if np.any(np.abs(lam.imag) > TOL * scale) else 'real'
+    reason = (f'L normal (eigenvalues {kind}), identical agents: {len(comps) - 1} hull '
               f'vertices of its {max(N - 1, 0)} disagreement eigenvalues + the consensus '
               'direction')
     return ModeReduction(True, reason, comps, lam)
