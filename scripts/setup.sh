@@ -19,8 +19,9 @@
 #      of the package changed (name, size and mtime of every file; stamp in .ws/);
 #   4. the wrapper .venv/bin/ft-formation, which execs the installed console script;
 #   5. exports: FT_FORMATION_ROS, FT_REPO, FT_VENV, FT_WS, VIRTUAL_ENV, PATH with
-#      .venv/bin first, and the install's local_setup.bash sourced (AMENT_PREFIX_PATH,
-#      PYTHONPATH). They last only when this file is sourced.
+#      .venv/bin first, FASTRTPS_DEFAULT_PROFILES_FILE (params/fastdds_discovery.xml,
+#      unless a profile is set), and the install's local_setup.bash sourced
+#      (AMENT_PREFIX_PATH, PYTHONPATH). They last only when this file is sourced.
 #
 # One progress line per step goes to stderr; everything else to .ws/setup.log, whose
 # tail is printed when a step fails. Environment knobs:
@@ -232,6 +233,11 @@ _ft_setup_exports() {
             *":$FT_VENV:"*) ;;
             *) export AMENT_PREFIX_PATH="$FT_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
         esac
+    fi
+    # Fast DDS discovery timing of every node (params/fastdds_discovery.xml says why),
+    # unless the user gave a profile of their own.
+    if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]; then
+        export FASTRTPS_DEFAULT_PROFILES_FILE="$repo/params/fastdds_discovery.xml"
     fi
     _ft_source_loose "$FT_WS/install/local_setup.bash" || return 1
 }

@@ -40,8 +40,11 @@ REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / 'params' / 'default.yaml'
 DURATION = 20.0
 KILL_AT = 4.0
-#: Seconds from the new agent's ready line to its vehicle under its control again.
-REJOIN_BOUND = 3.5
+#: Seconds from the new agent's ready line to its vehicle under its control again (the
+#: issue's 2 s; with Fast DDS's default 3 s re-announcement 5 of 10 restarts took longer, up
+#: to 2.68 s; with params/fastdds_discovery.xml, which scripts/setup.sh exports, 6 of 6
+#: took <= 0.69 s).
+REJOIN_BOUND = 2.0
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -240,14 +243,14 @@ def test_the_restarted_agent_rejoins_and_gets_back_in_formation(run, traces):
     after_kill = np.where((held == 0.0) & (ros.t > KILL_AT + 0.5))[0]
     assert after_kill.size, 'vehicle 3 never got a command again'
     back = ros.t[after_kill[0]]
-    # The issue asks 2 s; that is not met on this machine (issue 13). With the team on
-    # two loaded cores, DDS discovery of the new process takes most of the time: a CI run
-    # was up at 6.55 s, got its first measurement at 8.29 s (wall) and its commands were
-    # used from the tick at 9.04 s (the vehicles node matched its publisher later still);
-    # other runs -0.2 to 2.1 s. The bound catches a rejoin that waits for anything else
-    # (a topology message, a timeout). A run that did not keep real time skipped above.
-    # ``back`` is a tick's stamp: the vehicle may lag the clock by up to hold_after, so
-    # it can be a little before ``up``.
+    # The issue asks 2 s. With Fast DDS's default discovery timing it was not met here: a
+    # CI run was up at 6.55 s, got its first measurement at 8.29 s (wall) and its commands
+    # were used from the tick at 9.04 s; an exchange missed at start waited for the next
+    # participant announcement, 3 s later. params/fastdds_discovery.xml re-announces every
+    # 0.5 s. The bound catches a rejoin that waits for anything else (a topology message,
+    # a timeout). A run that did not keep real time skipped above. ``back`` is a tick's
+    # stamp: the vehicle may lag the clock by up to hold_after, so it can be a little
+    # before ``up``.
     heard_wall, rejoin = _rejoin(out)
     heard = heard_wall - start
     parts = (f'up at {up:.2f} s, first measurement at {heard:.2f} s, own command used '
