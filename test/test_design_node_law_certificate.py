@@ -10,6 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'scripts'))
 from bench_design_output_coupled import case2  # noqa: E402, I100 (a script, by path)
+from bench_design_scale import ring_machines, seed004_gains  # noqa: E402, I100
 
 CLARABEL = ('CLARABEL',)
 
@@ -70,6 +71,23 @@ def test_size_does_not_grow_with_n():
         assert cert.feasible, cert.step.status
         sizes.append(cert.step.sizes)
     assert sizes[0] == sizes[1] and len(sizes[0]) == 6
+
+
+def test_the_same_small_lmis_give_the_same_verdict_at_every_n():
+    # Rings of even N with one gain set: lambda_max = 2 and the per-agent interaction bound
+    # are the same, so are the two small LMIs. With Clarabel then SCS solved as one list,
+    # SCS's low-accuracy "optimal" minimum was taken at N = 6 and 12 and failed the
+    # re-check (not certified), Clarabel's at N = 30 passed (gamma 16.88): each solver's
+    # point is now re-checked in turn. Default solvers, as the design and the benchmark.
+    gains = seed004_gains(ring_machines(6))
+    certs = [nl.certify_node_law(ring_machines(N), *gains, d_box=(0.0, 2.0))
+             for N in (6, 12, 30)]
+    assert all(c.feasible for c in certs), [(c.step.solver, c.step.status) for c in certs]
+    gammas = [c.gamma for c in certs]
+    assert max(gammas) - min(gammas) < 1e-3 * min(gammas), gammas
+    # Companion: a box twice as wide is not certified at any of these N.
+    wide = nl.certify_node_law(ring_machines(6), *gains, d_box=(0.0, 8.0))
+    assert not wide.feasible and wide.gamma == float('inf')
 
 
 @pytest.mark.parametrize('box', [(2.0, 1.0), (0.0, float('inf')), (float('nan'), 1.0)])

@@ -214,34 +214,57 @@ def certify_node_law(pb, Kx, Ld, H, J1, d_box: tuple = (0.0, 2.0),
                         sym >> margin * np.eye(k))
         return cons
 
-    report = solve(cp.Problem(cp.Minimize(v['s']), constraints(_MARGIN)), solvers=solvers)
     sizes = [int(mat.shape[0]) for _, mat, _ in lmis(v, CvxpyOps)]
-    if not report.feasible or v['s'].value is None:
-        step = Step(name, report.status, report.solver, report.time_s, sizes)
-        return ClosedLoopCertificate(False, float('inf'), step, [lo, hi], float('nan'))
-    # The minimum sits on the boundary, where the solver's tolerance decides the sign of
-    # the re-check: solve again at 2 % above it for an interior point (what is certified).
-    s_cert = 1.02 * float(v['s'].value) + 1e-6
-    again = solve(cp.Problem(cp.Minimize(0), constraints(_MARGIN) + [v['s'] == s_cert]),
-                  solvers=solvers)
-    report.time_s += again.time_s
-    if not again.feasible or v['Q'].value is None:
-        step = Step(name, again.status, again.solver, report.time_s, sizes)
-        return ClosedLoopCertificate(False, float('inf'), step, [lo, hi], float('nan'))
-    num = {k: np.asarray(x.value, dtype=float) for k, x in v.items() if x.value is not None}
-    num['s'] = s_cert
-    num['tau'] = float(num.get('tau', 0.0)) if with_xi else 0.0
-    checks = certify(lmis(num, NumpyOps))
-    # The re-check that decides: the N-agent inequality before the diagonalisation.
-    full = _lmi(_blocks(ad, pb.laplacian, d0, W), _lifted(num, pb.N), NumpyOps, r, with_xi)
-    checks += certify([('full N-agent inequality', full, '<')])
-    step = Step(name, report.status, report.solver, report.time_s, sizes,
-                {c.name: c.margin for c in checks}, float(np.sqrt(num['s'])))
-    ok = all(c.ok for c in checks)
-    cert = ClosedLoopCertificate(ok, float(np.sqrt(num['s'])) if ok else float('inf'), step,
-                                 [lo, hi], _centre_abscissa(ad, pb.laplacian, d0))
-    cert.values = num
-    return cert
+    # Each solver in turn, for the whole certificate: the first whose point passes the
+    # numpy re-check is taken. Solving with the list at once (certificate.solve) let an
+    # inaccurate Clarabel answer give way to SCS's low-accuracy "optimal": on the ring of
+    # 6 and 12 of scripts/bench_design_scale.py SCS's minimum was too small (at 2 % above
+    # it no point met the LMIs: largest common margin -0.07, -0.23) and the law was not
+    # certified, while at N = 30, where SCS did not finish, Clarabel's point passed
+    # (gamma 16.88). The small LMIs are the same for every even N here.
+    spent, first, last = 0.0, None, None
+    for entry in solvers:
+        report = solve(cp.Problem(cp.Minimize(v['s']), constraints(_MARGIN)),
+                       solvers=(entry,))
+        spent += report.time_s
+        first = first or report
+        if not report.feasible or v['s'].value is None:
+            continue
+        # The minimum sits on the boundary, where the solver's tolerance decides the sign
+        # of the re-check: at 2 % above it take the most interior point (the largest
+        # common margin t <= 1 of every inequality), which is what is certified.
+        s_cert = 1.02 * float(v['s'].value) + 1e-6
+        t = cp.Variable(name='interior')
+        interior = constraints(t) + [v['s'] == s_cert, t <= 1.0]
+        again = solve(cp.Problem(cp.Maximize(t), interior), solvers=(entry,))
+        spent += again.time_s
+        if not again.feasible or v['Q'].value is None:
+            continue
+        num = {k: np.asarray(x.value, dtype=float) for k, x in v.items()
+               if x.value is not None}
+        num['s'] = s_cert
+        num['tau'] = float(num.get('tau', 0.0)) if with_xi else 0.0
+        checks = certify(lmis(num, NumpyOps))
+        # The re-check that decides: the N-agent inequality before the diagonalisation.
+        full = _lmi(_blocks(ad, pb.laplacian, d0, W), _lifted(num, pb.N), NumpyOps, r,
+                    with_xi)
+        checks += certify([('full N-agent inequality', full, '<')])
+        step = Step(name, report.status, report.solver, spent, sizes,
+                    {c.name: c.margin for c in checks}, float(np.sqrt(num['s'])))
+        if all(c.ok for c in checks):
+            cert = ClosedLoopCertificate(True, float(np.sqrt(num['s'])), step, [lo, hi],
+                                         _centre_abscissa(ad, pb.laplacian, d0))
+            cert.values = num
+            return cert
+        last = (step, num)
+    if last is not None:            # a point was found and failed the re-check
+        step, num = last
+        cert = ClosedLoopCertificate(False, float('inf'), step, [lo, hi],
+                                     _centre_abscissa(ad, pb.laplacian, d0))
+        cert.values = num
+        return cert
+    step = Step(name, first.status, first.solver, spent, sizes)
+    return ClosedLoopCertificate(False, float('inf'), step, [lo, hi], float('nan'))
 
 
 def vertex_margins(pb, Kx, Ld, H, J1, d_box: tuple, values: dict) -> list[float]:
