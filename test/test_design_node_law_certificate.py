@@ -85,7 +85,7 @@ def test_the_same_small_lmis_give_the_same_verdict_at_every_n():
     assert all(c.feasible for c in certs), [(c.step.solver, c.step.status) for c in certs]
     gammas = [c.gamma for c in certs]
     assert max(gammas) - min(gammas) < 1e-3 * min(gammas), gammas
-    # Companion: a box twice as wide is not certified at any of these N.
+    # Companion: a box four times as wide is not certified.
     wide = nl.certify_node_law(ring_machines(6), *gains, d_box=(0.0, 8.0))
     assert not wide.feasible and wide.gamma == float('inf')
 
