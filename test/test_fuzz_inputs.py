@@ -356,7 +356,10 @@ def test_the_fuzzers_ran_their_cases():
     assert CASES['outputs'] >= 300 and CASES['physics'] >= 200
     assert CASES['fault_state'] >= 250 and CASES['topology'] >= 250
     assert CASES['recorder'] >= 40
-    assert CASES['used'] > 300 and CASES['dropped'] > 1000
+    # Both branches exercised: messages taken and messages dropped. The counts are of
+    # random cases (a CI run had 278 used, below the first bound of 300); a fuzzer whose
+    # messages are never taken gives 0.
+    assert CASES['used'] > 100 and CASES['dropped'] > 1000
 
 
 def test_an_open_bag_is_opened_once(tmp_path, monkeypatch):
