@@ -7,7 +7,8 @@ grid) to a :class:`DaskMapper` instead of this machine's process pool
 (:class:`ft_formation.core.montecarlo.PoolMapper`). ``ADDRESS`` is ``local`` (a
 ``LocalCluster`` of worker processes on this machine, ``--workers`` of them) or a running
 scheduler's address (``tcp://host:8786``: start ``dask scheduler`` on one machine and
-``dask worker tcp://host:8786 --nthreads 1`` on each, with ft_formation importable there).
+``OPENBLAS_NUM_THREADS=1 dask worker tcp://host:8786 --nthreads 1`` on each, with
+ft_formation importable there).
 
 Why Dask distributed and not Ray: the tasks are few and coarse (a chunk of 64 runs, one
 SDP), independent, and need no shared state beyond one scenario sent once; Dask's
