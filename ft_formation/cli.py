@@ -79,12 +79,9 @@ def cmd_montecarlo(args) -> int:
     import numpy as np
     if args.duration is not None and not 0.0 < args.duration < float('inf'):
         raise ConfigError('--duration', f'must be a finite number > 0, got {args.duration}')
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError('--workers', f'must be >= 1, got {args.workers}')
+    from ft_formation.cluster import check_options
+    check_options(args.cluster, args.workers)
     montecarlo.seed_list(args.runs, args.seeds, args.seed_start)   # bad ones before the load
-    if args.cluster is not None:
-        from ft_formation.cluster import check_address, open_mapper
-        check_address(args.cluster)
     scenario = _load(args.scenario)
     seeds = montecarlo.seed_list(args.runs, args.seeds, args.seed_start, scenario.seed)
     scenario = with_duration(scenario, args.duration)
@@ -96,6 +93,7 @@ def cmd_montecarlo(args) -> int:
         mapper = None
         if args.cluster is not None:
             print(f'  starting / joining the Dask cluster {args.cluster}', flush=True)
+            from ft_formation.cluster import open_mapper
             mapper = stack.enter_context(open_mapper(args.cluster, args.workers))
         bar = ProgressBar(len(seeds))
         results, how = montecarlo.run_all(scenario, seeds, workers=args.workers, progress=bar,

@@ -31,7 +31,7 @@ import re
 
 from ft_formation.core.errors import ConfigError
 
-__all__ = ['DaskMapper', 'open_mapper', 'check_address', 'LOCAL']
+__all__ = ['DaskMapper', 'open_mapper', 'check_address', 'check_options', 'LOCAL']
 
 #: ``--cluster`` value of a cluster started on this machine for the command.
 LOCAL = 'local'
@@ -55,6 +55,23 @@ def check_address(text) -> str:
         raise ConfigError('--cluster', "expected 'local' or a scheduler address such as "
                                        f'tcp://host:8786, got {str(text)!r}')
     return value
+
+
+def check_options(cluster, workers) -> None:
+    """
+    Check the ``--cluster`` / ``--workers`` pair of a command that maps tasks.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the option: ``--workers`` below 1, or ``--cluster`` not an
+        address (:func:`check_address`). None means not given.
+
+    """
+    if workers is not None and workers < 1:
+        raise ConfigError('--workers', f'must be >= 1, got {workers}')
+    if cluster is not None:
+        check_address(cluster)
 
 
 class DaskMapper:

@@ -7,14 +7,19 @@ Scale benchmark (issue 12): N agents over ROS at R Hz against bare rclpy, on thi
 For each N x R it generates a ring scenario (two modes: the ring and the ring with
 chords, constant delay 0.05 s, 5 % loss, no faults), runs it through
 ``scripts/run_formation.sh`` (agents split per process as the script chooses, or
-``--agents-per-process K``) and reads back what the run says about itself: the
-recorder's lag of agent telemetry (p50 / p99), the share of late ticks, whether the run
+``--agents-per-process K``) and reads back what the run says about itself: the lag of
+the neighbour exchange (p50 / p99 of the worst agent: receive time minus the stamp of
+the neighbour outputs it received, ``exchange_lag`` on ``/diagnostics``), the recorder's
+lag of agent telemetry beside it, the share of late ticks, whether the run
 kept real time, the CPU the run's processes used (in cores, over the run's wall time)
 and its parity with the offline engine on the same scenario: per-agent formation RMS
 (the ROS tests' rule, within 10 % + 0.02 of the offline run), link loss rate and
 expired fraction side by side. The baseline in the same run is bare rclpy: the same N
 nodes publishing a JointState at R Hz to their two ring neighbours, in as many
-processes, measuring receive time minus stamp.
+processes, measuring receive time minus stamp at the same hop (neighbour to neighbour,
+the worst node's p50 / p99). It is the easier case: its stamp is the time of sending,
+while an agent's stamp is its tick's due time, so the agent's lag also holds how late the
+tick ran and the step before the publication; and it leaves out its first 10 %.
 
 A timing benchmark: run it alone on the machine. It prints one line per case and writes
 ``runs/bench_scale/results.json``.
@@ -43,13 +48,13 @@ from sensor_msgs.msg import JointState
 ids, n = json.loads(sys.argv[1]), int(sys.argv[2])
 rate, duration = float(sys.argv[3]), float(sys.argv[4])
 rclpy.init()
-lags, missed, nodes = [], [0], []
+lags, missed, nodes = {i: [] for i in ids}, [0], []
 start = time.time() + 3.0
 for i in ids:
     node = Node(f'bare_{i}')
     pub = node.create_publisher(JointState, f'/bare_{i}/out', 50)
     for j in ((i - 2) % n + 1, i % n + 1):
-        node.create_subscription(JointState, f'/bare_{j}/out', lambda m: lags.append(
+        node.create_subscription(JointState, f'/bare_{j}/out', lambda m, i=i: lags[i].append(
             time.time() - (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)), 50)
     state = {'k': 0}
     def tick(pub=pub, state=state):
@@ -72,8 +77,9 @@ for node in nodes:
     ex.add_node(node)
 while time.time() < start + duration:
     ex.spin_once(timeout_sec=0.01)
-a = np.array(lags[len(lags) // 10:]) if lags else np.array([np.nan])
-print(json.dumps({'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)),
+per_node = [np.array(v[len(v) // 10:]) for v in lags.values() if v]
+p = [np.percentile(a, (50, 99)) for a in per_node] or [(np.nan, np.nan)]
+print(json.dumps({'p50': float(max(q[0] for q in p)), 'p99': float(max(q[1] for q in p)),
                   'missed': missed[0], 'ticks': int(len(ids) * duration * rate)}))
 """
 
@@ -118,10 +124,14 @@ def run_ros(path: Path, out: Path, split: str | None, env=None) -> dict:
     if proc.returncode != 0:
         return {'error': proc.stdout[-500:] + proc.stderr[-500:]}
     summary = json.loads((out / 'summary.json').read_text())
-    lag = summary['recorder']['lag']['telemetry']
+    lag = summary['timing']['exchange_lag']
+    recorded = summary['recorder']['lag']['telemetry']
     links = summary['links']
     return {'lag_p50': lag['p50_s'], 'lag_p99': lag['p99_s'],
+            'recorder_lag_p50': recorded['p50_s'], 'recorder_lag_p99': recorded['p99_s'],
             'late': summary['timing']['late_fraction'],
+            'tick_lateness_p50': summary['timing'].get('lateness_p50_s'),
+            'tick_lateness_p99': summary['timing'].get('lateness_p99_s'),
             'kept_real_time': not summary['timing']['fell_behind'],
             'loss_rate': links['loss_rate'],
             'expired_fraction': links.get('expired_fraction'),
@@ -170,6 +180,10 @@ def run_bare(n: int, rate: float, duration: float, processes: int, env=None) -> 
             'late': sum(r['missed'] for r in results) / ticks if ticks else None}
 
 
+def _ms(value) -> str:
+    return 'n/a' if value is None else f'{value * 1e3:.1f} ms'
+
+
 def _fraction(value) -> str:
     return 'n/a' if value is None else f'{value:.3f}'
 
@@ -209,8 +223,11 @@ def main(argv=None) -> int:
             # The issue's target is the 30 x 100 Hz row; every row is held to the same rule.
             target = (ros['lag_p99'] <= 2 * bare['lag_p99'] and ros['late'] <= 0.01
                       and row['parity'])
-            print(f'{n:3d} x {rate:5.0f} Hz in {processes:2d} processes: ft_formation lag '
-                  f'p50 {ros["lag_p50"] * 1e3:7.1f} ms p99 {ros["lag_p99"] * 1e3:7.1f} ms, '
+            print(f'{n:3d} x {rate:5.0f} Hz in {processes:2d} processes: ft_formation '
+                  f'exchange lag p50 {ros["lag_p50"] * 1e3:7.1f} ms p99 '
+                  f'{ros["lag_p99"] * 1e3:7.1f} ms (recorder p99 '
+                  f'{ros["recorder_lag_p99"] * 1e3:.1f} ms; worst tick lateness p50 '
+                  f'{_ms(ros["tick_lateness_p50"])} p99 {_ms(ros["tick_lateness_p99"])}), '
                   f'late {ros["late"]:.1%}, real time '
                   f'{"kept" if ros["kept_real_time"] else "LOST"}, CPU '
                   f'{ros["cpu_cores"]:.2f} cores; bare rclpy p50 '

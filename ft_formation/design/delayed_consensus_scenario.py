@@ -125,11 +125,8 @@ def run(path: str, args) -> int:
             raise ConfigError('--sweep-tau', 'sweeps tau_bar and minimises gamma at each '
                                              'point: not with --min-gamma, --max-tau, '
                                              '--tau-bar, --gamma', path)
-        if args.workers is not None and args.workers < 1:
-            raise ConfigError('--workers', f'must be >= 1, got {args.workers}')
-        if args.cluster:
-            from ft_formation.cluster import check_address
-            check_address(args.cluster)
+        from ft_formation.cluster import check_options
+        check_options(args.cluster, args.workers)
         overrides['tau_bar'] = taus[0]          # the grid gives tau_bar, not the file
     if args.theorem:
         overrides['method'] = dc.THEOREM_METHODS[args.theorem]

@@ -30,6 +30,7 @@ from __future__ import annotations
 from ft_formation import schemas
 from ft_formation.core.agent import AgentCore
 from ft_formation.core.errors import ConfigError
+from ft_formation.report.lag_window import LagWindow
 from ft_formation.ros.common import (
     Diagnostics, float_param, int_list_param, int_param, load_scenario_param, run_node,
     RunClock, seconds_to_stamp, str_param)
@@ -58,6 +59,8 @@ class TickTiming:
         self.dt = float(dt)
         self.ticks = self.late = self.caught_up = self.burst_max = 0
         self.worst = 0.0
+        # Percentiles of the lateness: the part of the exchange lag that is this agent's.
+        self.lateness = LagWindow(self.dt)
 
     def tick(self, lateness: float, burst: int) -> None:
         """Count one tick run ``lateness`` s after it was due, ``burst``-th in its callback."""
@@ -66,12 +69,18 @@ class TickTiming:
         self.worst = max(self.worst, float(lateness))
         self.caught_up += int(burst > 0)
         self.burst_max = max(self.burst_max, burst + 1)
+        self.lateness.add(float(lateness))
 
     def values(self) -> dict:
         """Return the counters as ``timing.*`` diagnostic values."""
-        return {'timing.ticks': self.ticks, 'timing.late': self.late,
-                'timing.worst_lateness_s': round(self.worst, 6),
-                'timing.caught_up': self.caught_up, 'timing.burst_max': self.burst_max}
+        values = {'timing.ticks': self.ticks, 'timing.late': self.late,
+                  'timing.worst_lateness_s': round(self.worst, 6),
+                  'timing.caught_up': self.caught_up, 'timing.burst_max': self.burst_max}
+        if self.lateness.count:
+            stats = self.lateness.stats()
+            values['timing.lateness_p50_s'] = round(stats['p50_s'], 6)
+            values['timing.lateness_p99_s'] = round(stats['p99_s'], 6)
+        return values
 
 
 class AgentNode(Node):
@@ -245,8 +254,10 @@ class AgentNode(Node):
 
     def _link_values(self) -> dict:
         values = self.timing.values()
+        values.update(self.inputs.exchange_lag.diagnostic_values('exchange_lag'))
         if self.ticker is not None:
             values['timing.calls'] = self.ticker.calls
+            values['timing.aims'] = self.ticker.aims
         if self.remote is not None:
             values.update(self.remote.values())
         if self.clock.origin_refused:

@@ -141,14 +141,17 @@ def agent_timing(bag_dir) -> dict:
     -------
     dict
         ``per_agent`` (``{id: {ticks, late, worst_lateness_s, caught_up, burst_max,
-        calls}}``),
+        calls, lateness_p50_s, lateness_p99_s}}``), the worst agent's ``lateness_p50_s``
+        and ``lateness_p99_s`` (percentiles of how late its ticks ran),
         ``ticks``, ``late_fraction`` (late ticks over all ticks; late: run more than one
         period after it was due), ``worst_lateness_s``, ``burst_max`` and ``fell_behind``
-        (``late_fraction > LATE_SHARE_LIMIT``); None values when no agent reported.
+        (``late_fraction > LATE_SHARE_LIMIT``); None values when no agent reported;
+        ``exchange_lag``, the lag of the neighbour exchange (:func:`exchange_lag`).
 
     """
+    diagnostics = last_agent_diagnostics(bag_dir)
     per_agent = {}
-    for agent, values in sorted(last_agent_diagnostics(bag_dir).items()):
+    for agent, values in sorted(diagnostics.items()):
         entry = {key[len('timing.'):]: _number(value) for key, value in values.items()
                  if key.startswith('timing.')}
         # Found by the fuzzer: a status whose counters are not numbers ('nan') or do not
@@ -166,8 +169,41 @@ def agent_timing(bag_dir) -> dict:
         'worst_lateness_s': max((e.get('worst_lateness_s', 0.0) for e in per_agent.values()),
                                 default=None),
         'burst_max': max((e.get('burst_max', 0.0) for e in per_agent.values()), default=None),
+        **{key: max((e[key] for e in per_agent.values() if key in e), default=None)
+           for key in ('lateness_p50_s', 'lateness_p99_s')},
         'fell_behind': None if share is None else bool(share > LATE_SHARE_LIMIT),
+        'exchange_lag': exchange_lag(diagnostics),
     }
+
+
+def exchange_lag(diagnostics: dict) -> dict:
+    """
+    Return the lag of the neighbour exchange, from the agents' last ``/diagnostics`` status.
+
+    Parameters
+    ----------
+    diagnostics : dict
+        ``{agent id: {key: value}}``, as :func:`last_agent_diagnostics` returns.
+
+    Returns
+    -------
+    dict
+        ``per_agent`` (``{id: {messages, p50_s, p99_s, max_s, above_dt}}``: receive time
+        minus stamp of the neighbour outputs the agent received, ``ros/inputs.py``), and
+        the worst agent's ``p50_s``, ``p99_s`` and ``max_s`` (None when no agent reported
+        a lag).
+
+    """
+    per_agent = {}
+    for agent, values in sorted(diagnostics.items()):
+        entry = {key[len('exchange_lag.'):]: _number(value) for key, value in values.items()
+                 if key.startswith('exchange_lag.')}
+        # Only an agent that received something, with readable figures ('nan' is none).
+        if entry.get('messages', 0.0) > 0 and all(math.isfinite(v) for v in entry.values()):
+            per_agent[agent] = entry
+    worst = {key: max((e[key] for e in per_agent.values() if key in e), default=None)
+             for key in ('p50_s', 'p99_s', 'max_s')}
+    return {'per_agent': per_agent, **worst}
 
 
 def topic_counts(bag_dir) -> dict[str, int]:

@@ -6,9 +6,9 @@ only the header stamp (the first eight bytes after the CDR encapsulation: ``int3
 ``uint32 nanosec``), which is the run's start time plus the tick's scenario time. Two
 uses (issue 12, the recorder must keep up and say so):
 
-* the **lag**, receive time minus stamp, per topic kind (p50, p99, max over the last
-  ``LAG_WINDOW`` messages, and the count above one control period), on ``/diagnostics``
-  and in the summary;
+* the **lag**, receive time minus stamp, per topic kind (``report/lag_window.py``: p50,
+  p99 over the last ``LAG_WINDOW`` messages, max, and the count above one control
+  period), on ``/diagnostics`` and in the summary;
 * the **end**: the recorder stops once every agent's output of its last tick has been
   recorded (plus ``SETTLE`` s for the telemetry sent with it), or ``STRAGGLER_WAIT`` s
   of scenario time after the end at the latest, and says which agents it waited for in
@@ -21,12 +21,9 @@ from __future__ import annotations
 import math
 import struct
 
-import numpy as np
+from ft_formation.report.lag_window import LAG_WINDOW, LagWindow
 
 __all__ = ['LAG_WINDOW', 'RecordingProgress', 'SETTLE', 'STRAGGLER_WAIT', 'header_stamp']
-
-#: Messages per topic kind over which the lag percentiles are taken.
-LAG_WINDOW = 5000
 #: Seconds after the last agent's final output for the telemetry of the same tick.
 SETTLE = 0.5
 #: Seconds of scenario time past ``duration`` after which the recorder stops anyway.
@@ -62,10 +59,7 @@ class RecordingProgress:
         self.n_agents = int(n_agents)
         self.duration, self.dt = float(duration), float(dt)
         self.last_output = {i: -math.inf for i in range(1, self.n_agents + 1)}
-        self._lags = {kind: np.full(LAG_WINDOW, np.nan) for kind in ('output', 'telemetry')}
-        self._count = dict.fromkeys(self._lags, 0)
-        self._late = dict.fromkeys(self._lags, 0)
-        self._max = dict.fromkeys(self._lags, 0.0)
+        self._lags = {kind: LagWindow(self.dt) for kind in ('output', 'telemetry')}
         self.all_final_at: float | None = None
 
     def record(self, kind: str, agent: int, data: bytes, now: float,
@@ -74,14 +68,7 @@ class RecordingProgress:
         stamp = header_stamp(data)
         if stamp is None or start_time is None or kind not in self._lags:
             return
-        lag = now - stamp
-        if not math.isfinite(lag):
-            return
-        k = self._count[kind]
-        self._lags[kind][k % LAG_WINDOW] = lag
-        self._count[kind] = k + 1
-        self._late[kind] += int(lag > self.dt)
-        self._max[kind] = max(self._max[kind], lag)
+        self._lags[kind].add(now - stamp)
         if kind == 'output' and agent in self.last_output:
             self.last_output[agent] = max(self.last_output[agent], stamp - start_time)
             if self.all_final_at is None and not self.missing():
@@ -102,21 +89,11 @@ class RecordingProgress:
 
     def lag(self) -> dict:
         """Return ``{kind: {messages, p50_s, p99_s, max_s, above_dt}}`` (None when empty)."""
-        out = {}
-        for kind, values in self._lags.items():
-            seen = values[np.isfinite(values)]
-            out[kind] = {
-                'messages': self._count[kind],
-                'p50_s': float(np.percentile(seen, 50)) if seen.size else None,
-                'p99_s': float(np.percentile(seen, 99)) if seen.size else None,
-                'max_s': self._max[kind] if self._count[kind] else None,
-                'above_dt': self._late[kind]}
-        return out
+        return {kind: window.stats() for kind, window in self._lags.items()}
 
     def diagnostic_values(self) -> dict:
         """Return the lag as flat ``/diagnostics`` key-values (``lag.<kind>.<stat>``)."""
         values = {}
-        for kind, stats in self.lag().items():
-            for key, value in stats.items():
-                values[f'lag.{kind}.{key}'] = 'nan' if value is None else value
+        for kind, window in self._lags.items():
+            values.update(window.diagnostic_values(f'lag.{kind}'))
         return values

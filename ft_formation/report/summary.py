@@ -117,6 +117,11 @@ def format_headline(summary: dict) -> str:
         lines.append(f'  real time: {state} (ticks late {_pct(timing.get("late_fraction"))}, '
                      f'worst {_fmt(timing.get("worst_lateness_s"), ".3g", " s")}, bursts '
                      f'of up to {_fmt(timing.get("burst_max"), ".0f")} ticks)')
+    exchange = timing.get('exchange_lag') or {}
+    if exchange.get('p99_s') is not None:
+        lines.append(f'  neighbour exchange lag (worst agent): p50 '
+                     f'{_fmt(exchange.get("p50_s"), ".3g", " s")}, p99 '
+                     f'{_fmt(exchange.get("p99_s"), ".3g", " s")}')
     recorder = summary.get('recorder') or {}
     lag = (recorder.get('lag') or {}).get('telemetry') or {}
     if lag.get('messages'):

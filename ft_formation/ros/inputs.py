@@ -19,6 +19,7 @@ import json
 import math
 
 from ft_formation import schemas
+from ft_formation.report.lag_window import LagWindow
 import numpy as np
 
 FUTURE_TOLERANCE = 0.5  # s; msg_schemas/agent_output.yaml, reason 'malformed'
@@ -164,6 +165,10 @@ class AgentInputs:
         self.names_x = schemas.labels('physics_state', {'n': core.n})
         self.modes: list[tuple[float, int]] = []
         self.fault_revision = -1
+        # The exchange's lag (issue 12), receive time minus the sample's stamp (its tick's
+        # due time): tick lateness, step, publication and transport, at the hop the
+        # controller depends on; ``exchange_lag.*`` on /diagnostics.
+        self.exchange_lag = LagWindow(scenario.dt)
 
     def on_topology(self, data: dict) -> None:
         """Note a (possibly announced) mode switch of a topology message's JSON."""
@@ -239,6 +244,7 @@ class AgentInputs:
         if checked is None:
             return
         t_now, stamp, values = checked
+        self.exchange_lag.add(t_now - stamp)
         max_age = self.scenario.link.max_age
         if max_age is not None and t_now - stamp > max_age:
             self.drop('stale', f'agent {sender}: sample {t_now - stamp:.3f} s old')
