@@ -315,7 +315,8 @@ def _design_method(path: str):
 #: Options of ``ft-formation design`` that only some design methods read.
 _DESIGN_OPTIONS = {'theorem': '--theorem', 'min_gamma': '--min-gamma',
                    'max_tau': '--max-tau', 'gamma': '--gamma', 'tau_bar': '--tau-bar',
-                   'sweep_tau': '--sweep-tau', 'cluster': '--cluster', 'workers': '--workers'}
+                   'sweep_tau': '--sweep-tau', 'cluster': '--cluster', 'workers': '--workers',
+                   'start': '--start'}
 
 
 def cmd_design(args) -> int:
@@ -434,6 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--cluster', metavar='ADDRESS',
                    help="sweep on Dask: 'local' or a scheduler address tcp://host:port")
     p.add_argument('--workers', type=int, help='processes of the sweep (default: the cores)')
+    p.add_argument('--start', help='where a local design starts (overrides design.start: '
+                                   'spectral_search, from scratch, or type_gains)')
     p.set_defaults(func=cmd_design)
     return parser
 

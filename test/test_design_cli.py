@@ -142,6 +142,12 @@ def test_design_seed004_rejects_seed000_options(tmp_path, capsys):
     assert 'delayed-consensus H-inf options' in capsys.readouterr().err
 
 
+def test_design_seed004_rejects_the_delayed_fe_ftc_start(tmp_path, capsys):
+    path = _seed004(tmp_path, 'case1_verified')
+    assert main(['design', str(path), '--start', 'spectral_search']) == 2
+    assert '--start: delayed fault estimation / FTC options' in capsys.readouterr().err
+
+
 def test_design_list_prints_every_registered_design(capsys):
     """--list: one line per registered design, its name first, then its former name."""
     from ft_formation.design import registry

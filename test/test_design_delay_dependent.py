@@ -155,3 +155,57 @@ def test_loop_layout_matches_the_root_checks_loops(A_c, B_c, d1, d2):
         np.testing.assert_allclose(got[0], ref[0], atol=1e-12)
         np.testing.assert_allclose(got[1][:, :12], ref[1][:, :12], atol=1e-12)
         assert not np.allclose(closed_loop(mine[name], {**K, 'D': K['D'] + 1})[0], ref[0])
+
+
+def test_from_scratch_writes_certified_gains_no_printed_gain_in_it(tmp_path):
+    """
+    ``start: spectral_search``: a static start from the plant alone, then the iteration.
+
+    The follower type's gains are replaced by garbage first (the printed, unstable
+    D_f): a design that used them could not be certified.
+    """
+    path, data = _pair(tmp_path, printed=True, start='spectral_search')
+    out = tmp_path / 'scratch.yaml'
+    assert main(['design', str(path), '--out', str(out)]) == 0
+    found = read_gains_file(out, accept=('dynamic_compensation_ftc',))
+    assert found.meta['start'] == 'spectral_search'
+    level = found.meta['level']
+    assert 1.0 <= level['observer'] <= 2.5 and 0.0 < level['FTC'] <= 2.0
+    start = found.meta['start_gains']['observer']
+    assert np.allclose(start['B'], 0) and np.allclose(start['A'], -np.eye(3))
+    for name, suffix in (('observer', 'f'), ('FTC', 'k')):
+        A0, A1 = _square(*closed_loop(_loops(data)[name], _K(found.gains, suffix))[:2])
+        assert rightmost_roots(A0, A1, 2.0, count=1, m=20)[0]['root'].real < 0
+
+
+def test_the_static_start_is_stable_and_its_negation_is_not(tmp_path):
+    """The search's start has a negative abscissa; with -D_c the loop is unstable."""
+    from ft_formation.design.delay_roots import spectral_abscissa
+    from ft_formation.design.delay_static_start import plant_loop, static_start
+    _, data = _pair(tmp_path)
+    loop = _loops(data)['FTC']
+    found = static_start(loop, 2.0)
+    assert found.abscissa < -0.1
+    A0, A1 = plant_loop(loop, found.gains['D'])
+    assert rightmost_roots(A0, A1, 2.0, count=1, m=30)[0]['root'].real == pytest.approx(
+        found.abscissa, abs=1e-6)
+    assert spectral_abscissa(*plant_loop(loop, -found.gains['D']), 2.0, 30) > 0
+
+
+def test_from_scratch_with_too_small_a_bound_exit_1(tmp_path, capsys):
+    """Failing case: |D_c| <= 0.01 cannot stabilise the unstable plant (0.206 at d = 2)."""
+    path, _ = _pair(tmp_path, start='spectral_search', start_bound=0.01)
+    assert main(['design', str(path), '--out', str(tmp_path / 'never.yaml')]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert float(out[1].split('spectral abscissa ')[1].split()[0]) > 0    # unstable start
+    assert out[-1].startswith('infeasible: observer: the starting gains are not certified')
+    assert not (tmp_path / 'never.yaml').exists()
+
+
+@pytest.mark.parametrize('argv, key', [(['--start', 'random'], 'design.start'),
+                                       ([], 'design.start_bound')])
+def test_bad_start_exit_2(tmp_path, capsys, argv, key):
+    path, _ = _pair(tmp_path, start_bound=-1 if not argv else None)
+    assert main(['design', str(path)] + argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert key in err and len(err.splitlines()) == 1

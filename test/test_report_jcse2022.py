@@ -47,6 +47,34 @@ def test_report_has_claims_roots_design_and_figures(report):
         assert (report.parent / name).is_file()
 
 
+def test_report_puts_the_design_from_scratch_beside_the_designed_gains(report):
+    """The from-scratch section: its own run, both levels, both roots, the metrics."""
+    text = report.read_text()
+    section = text[text.index('## Designed from scratch'):]
+    assert '--start spectral_search' in section
+    lines = section.splitlines()
+    for prefix in ('| certified level, observer', '| certified level, FTC',
+                   '| rightmost root, observer error (14)', '| rightmost root, FTC closed',
+                   '| RMS of e_f on [10, 100] s', '| tracking RMS'):
+        row = next(line for line in lines if line.startswith(prefix))
+        assert len(row.split('|')) == 5, row
+    for prefix in ('| rightmost root, observer error (14)', '| rightmost root, FTC closed'):
+        row = next(line for line in lines if line.startswith(prefix))
+        assert row.split('|')[3].strip().startswith('-'), row      # from scratch: stable
+    assert (report.parent / 'jcse2022_case1_designed_from_scratch.yaml').is_file()
+    assert 'meets the paper' in section
+
+
+def test_the_from_scratch_section_says_when_its_gains_are_missing(tmp_path):
+    """Failing case: no gains file: one line says so; nothing is run."""
+    from ft_formation.studies import find
+    from ft_formation.studies.jcse2022.from_scratch import scratch_section
+    study = find('jcse2022')
+    lines = scratch_section(study.scenario('case1', 'designed'), tmp_path, 1.0, {}, {},
+                            None, lambda line: None, gains=tmp_path / 'none.yaml')
+    assert lines[-1].startswith('(no gains designed from scratch:')
+
+
 def test_printed_row_does_not_hold(report):
     row = next(line for line in report.read_text().splitlines()
                if line.startswith('| printed gains'))

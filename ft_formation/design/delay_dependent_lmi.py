@@ -232,13 +232,14 @@ def _closed_loop_cp(loop: LoopData, K: dict):
 
 
 def gain_step(loop: LoopData, K0: dict, multipliers: dict, delay: float, step: float,
-              cap: dict | None = None):
+              cap: dict | None = None, scale: float | None = None):
     """
     Return ``(beta, K)``: the least level and its gains for fixed ``P_2, P_3``.
 
     Each entry of each gain matrix moves by at most ``step`` times that matrix's largest
-    absolute entry of ``K0`` (trust region), and stays within ``+-cap[name]`` when
-    given. None, None when infeasible.
+    absolute entry of ``K0`` (trust region; ``step * scale`` for every matrix when
+    ``scale`` is given), and stays within ``+-cap[name]`` when given. None, None when
+    infeasible.
     """
     K = {k: cp.Variable(np.shape(v)) for k, v in K0.items()}
     A_cl, H_cl = _closed_loop_cp(loop, K)
@@ -248,7 +249,8 @@ def gain_step(loop: LoopData, K0: dict, multipliers: dict, delay: float, step: f
     lmi = _lmi(loop, A_cl, H_cl, delay, beta, P, multipliers['P2'], multipliers['P3'], Q, R)
     cons = _constraints(lmi, P, Q, R, beta)
     for k, v in K0.items():
-        cons.append(cp.abs(K[k] - v) <= step * max(float(np.abs(v).max()), 1e-3))
+        size = float(np.abs(v).max()) if scale is None else float(scale)
+        cons.append(cp.abs(K[k] - v) <= step * max(size, 1e-3))
         if cap is not None:
             cons.append(cp.abs(K[k]) <= cap[k])
     report = solve(cp.Problem(cp.Minimize(beta), cons), solvers=SOLVERS)
@@ -269,7 +271,8 @@ def certificate(loop: LoopData, K: dict, multipliers: dict, delay: float, beta: 
 
 def design_loop(loop: LoopData, K0: dict, delay: float, beta_target: float,
                 iterations: int = 3, step: float = 0.2,
-                say: Callable[[str], object] = lambda line: None) -> LoopDesign | None:
+                say: Callable[[str], object] = lambda line: None,
+                common_scale: bool = False) -> LoopDesign | None:
     """
     Alternate analysis and gain steps from ``K0``; return the certified design or None.
 
@@ -279,13 +282,17 @@ def design_loop(loop: LoopData, K0: dict, delay: float, beta_target: float,
     level is certified with a 1 % slack above the solver's optimum (the strict LMI needs
     room). None when the analysis of ``K0`` is infeasible or no
     iterate is certified; the returned design's ``beta`` may exceed ``beta_target``
-    (the caller reports it).
+    (the caller reports it). ``common_scale``: the trust region and the cap use the
+    largest entry of all of ``K0`` for every matrix (a start whose compensator matrices
+    are zero, ``design/delay_static_start.py``, could not move them otherwise).
     """
     K = {k: np.asarray(v, float) for k, v in K0.items()}
     # No entry larger than the start's largest of the same matrix: the sampled run-time
     # laws (2 ms) are stable for the start's high-gain inner loops, not for stiffer ones
     # (a first design without this cap had D_k(2) = -73 and its run diverged at 0.12 s).
-    cap = {k: float(np.abs(v).max()) for k, v in K.items()}
+    largest = max(float(np.abs(v).max()) for v in K.values())
+    scale = largest if common_scale else None
+    cap = {k: largest if common_scale else float(np.abs(v).max()) for k, v in K.items()}
     beta, mult = analyse(loop, K, delay)
     if beta is None:
         say(f'analysis of the starting gains at d = {delay:g}: infeasible')
@@ -303,7 +310,7 @@ def design_loop(loop: LoopData, K0: dict, delay: float, beta_target: float,
 
     best = keep(K, beta, mult)
     for it in range(iterations):
-        new_beta, new_K = gain_step(loop, K, mult, delay, step, cap)
+        new_beta, new_K = gain_step(loop, K, mult, delay, step, cap, scale)
         if new_K is None:
             break
         new_beta, new_mult = analyse(loop, new_K, delay)

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ['chebyshev_differentiation', 'ftc_closed_loop', 'observer_error_system',
-           'rightmost_roots']
+           'rightmost_roots', 'spectral_abscissa']
 
 
 def chebyshev_differentiation(m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -113,6 +113,19 @@ def rightmost_roots(A0, A1, tau: float, count: int = 6, m: int = 40,
         out.append({'root': root, 'residual': residual, 'collocation': complex(guess)})
     out.sort(key=lambda r: -r['root'].real)
     return out[:count]
+
+
+def spectral_abscissa(A0, A1, tau: float, m: int = 14) -> float:
+    """
+    Return the largest real part of the collocation eigenvalues (no Newton refinement).
+
+    The cheap figure a search over gains evaluates many times (``m`` small); its
+    rightmost value converges to the rightmost root's real part as ``m`` grows
+    (:func:`rightmost_roots` refines and reports the roots themselves).
+    """
+    A0 = np.atleast_2d(np.asarray(A0, dtype=float))
+    A1 = np.atleast_2d(np.asarray(A1, dtype=float))
+    return float(np.linalg.eigvals(_generator(A0, A1, float(tau), int(m))).real.max())
 
 
 def observer_error_system(A, A_d, E, C, H, A_f, B_f, C_f, D_f) -> tuple[np.ndarray, ...]:

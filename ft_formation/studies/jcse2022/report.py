@@ -5,7 +5,8 @@ Runs the case's variants offline (printed gains, sign-fixed gains, sign-fixed wi
 FTC), a zero-initial-error run for the empirical ``L2`` ratios, the rightmost
 characteristic roots of both closed loops at ``d = 2`` (``design/delay_roots.py``,
 independent of any LMI) and the design of Theorems 1-2 with exact recovery
-(``design/delay_fe_ftc_scenario.py``); writes ``report.md`` and the figures.
+(``design/delay_fe_ftc_scenario.py``), and the gains designed from scratch beside the
+designed ones (``from_scratch.py``); writes ``report.md`` and the figures.
 
 Metrics (issue 9): settling of ``fhat`` after 10 s (last time ``|f - fhat|`` exceeds 5 %
 of the fault's size), steady ``|f - fhat|`` (t >= 30 s; from 2 s before the end of a
@@ -32,6 +33,7 @@ from ft_formation.design.delay_fe_ftc_scenario import follower_data, run as run_
 from ft_formation.design.delay_roots import (
     ftc_closed_loop, observer_error_system, rightmost_roots)
 from ft_formation.report.plot import save_figure
+from ft_formation.studies.jcse2022.from_scratch import scratch_section
 from ft_formation.studies.jcse2022.ros_runs import ros_rows
 import numpy as np
 
@@ -203,17 +205,24 @@ def _designed_rows(row: dict, ratios: dict, no_ftc: dict) -> list[str]:
         f'{"consistent" if ed < 2 else "no"} (idem) |']
 
 
+def _designed_meta():
+    """Return the designed gains file's record, or the exception that reading it raised."""
+    from ft_formation.core.gains_file import read_gains_file
+    try:
+        return read_gains_file(DESIGNED_GAINS, accept=('dynamic_compensation_ftc',)).meta
+    except Exception as exc:       # a missing/corrupt file is reported, not fatal
+        return exc
+
+
 def _designed_certificate() -> list[str]:
     """Return the report lines of the designed gains' recorded certificate."""
-    from ft_formation.core.gains_file import read_gains_file
     text = ['', '## Designed gains (delay-dependent descriptor/Jensen functional at d = 2)', '',
             'Made by `ft-formation design ft_formation/studies/jcse2022/scenarios/'
             'design_delay_dependent.yaml` (design/delay_dependent_lmi.py; not re-run here: '
             'minutes of LMI solves). Recorded certificate:', '']
-    try:
-        meta = read_gains_file(DESIGNED_GAINS, accept=('dynamic_compensation_ftc',)).meta
-    except Exception as exc:       # a missing/corrupt file is reported, not fatal
-        return text + [f'(no designed gains: {exc})']
+    meta = _designed_meta()
+    if isinstance(meta, Exception):
+        return text + [f'(no designed gains: {meta})']
     text += [f'- certified levels at d = {meta.get("delay")}: observer ||z||/||w|| < '
              f'{meta["level"]["observer"]:.4g} (asked delta_1 = {meta["delta1"]:g}), FTC '
              f'||e||/||dbar|| < {meta["level"]["FTC"]:.4g} (asked gamma_1 = '
@@ -291,6 +300,10 @@ def write_report(paths: dict, out: Path, command: str, duration=None, design: bo
              '## Design (Theorems 1-2, forms (27) and (43), exact recovery)', '']
     text += [f'    {line}' for line in lines] or ['(skipped)']
     text += _designed_certificate()
+    meta = _designed_meta()
+    text += scratch_section(paths['designed'], out, duration, rows['designed'],
+                            roots['designed'], meta if isinstance(meta, dict) else None,
+                            progress)
     text += ros_rows(bags or {}, scenarios, traces, FAULTY, duration)
     text += ['', '## Figures', ''] + [f'![{n}]({n})' for n in figures]
     path = out / 'report.md'

@@ -123,10 +123,15 @@ faults:
 # ft-formation design: the delay-dependent descriptor/Jensen design at d = 2
 # (design/delay_dependent_lmi.py), started from the sign-fixed gains above (certified at
 # d = 2 by the same functional); writes the gains the case*_designed scenarios read.
+# From scratch (the plant alone, no printed gains: a static start of least spectral
+# abscissa, design/delay_static_start.py), as the study's report compares it:
+#   ft-formation design design_delay_dependent.yaml --start spectral_search \
+#     --out ../gains/from_scratch.yaml
 design:
   method: delay_dependent_fe_ftc
   delta1: 2.5
   gamma1: 2.0
   iterations: 2
   step: 0.2
+  start: type_gains
   out: ../gains/delay_dependent.yaml
