@@ -28,4 +28,16 @@
       </builtin>
     </rtps>
   </participant>
+  <!--
+    Reliable writers repair a sample their new reader missed at the next heartbeat: one
+    every 3 s by default. A restarted topology manager's latched message reached the
+    recorder 3.0-3.3 s after the manager was up in 3 of 5 restarts (1.0 s in the other
+    two), and the agents kept a stale mode as long; one CI run saw 7.6 s. Heartbeats
+    every 0.2 s (Fast DDS sends them only while a sample is not yet acknowledged).
+  -->
+  <data_writer profile_name="ft_formation_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -24,7 +24,10 @@ SCENARIO = REPO / 'params' / 'default.yaml'
 DURATION = 12.0
 KILL_AT = 4.0          # s after the topology manager's t = 0 (start delay 4 s)
 #: Seconds after a restarted manager is up by which every agent has heard it (DDS).
-DISCOVERY = 3.5
+#: Measured over 5 restarts with params/fastdds_discovery.xml: 0.04-1.6 s; with Fast
+#: DDS's 3 s heartbeat (before the profile set 0.2 s) 3.0-3.3 s in 3 of 5, and 7.6 s once
+#: in a CI run.
+DISCOVERY = 2.5
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -133,8 +136,8 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     # The mode every agent ran in is the offline path's (up to a tick at a switch), but
     # while no manager runs no switch is announced: from the kill until the new manager
-    # is up plus DISCOVERY s (an agent hears it once DDS has matched the new process:
-    # 1.8 s seen here on two cores, and 3.04 s in a CI run), left out.
+    # is up plus DISCOVERY s (an agent hears it once DDS has matched the new process and
+    # repaired the latched sample it missed), left out.
     log = (out / 'logs' / 'topology_manager.log').read_text()
     up = -float(log.rsplit('run starts in ', 1)[1].split(' s')[0])
     assert log.count('run starts in') == 2 and up > killed
