@@ -37,7 +37,8 @@ setup(
         share_files('scripts'),
     ],
     # The studies' scenarios and gains files travel with their study's code.
-    package_data={'ft_formation.studies': ['*/scenarios/*.yaml', '*/scenarios/gains/*.yaml']},
+    package_data={'ft_formation.studies': ['*/scenarios/*.yaml', '*/scenarios/gains/*.yaml',
+                                           '*/gains/*.yaml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='ft_formation developers',

@@ -109,10 +109,15 @@ def test_package_modules_are_installed(ament_env):
 
 
 def test_studies_install_with_their_scenarios(ament_env):
-    """Every study's scenarios and gains files are installed beside its code."""
+    """
+    Every study's scenarios and gains files are installed beside its code.
+
+    Found by a fresh clone's ``reproduce jcse2022``: its ``gains/`` (beside, not under,
+    ``scenarios/``) was not installed, and the report said it had no designed gains.
+    """
     site = list(ament_env.glob('lib/python3*/site-packages'))[0] / PACKAGE / 'studies'
     source = Path(__file__).resolve().parents[1] / PACKAGE / 'studies'
-    wanted = sorted(p.relative_to(source) for p in source.glob('*/scenarios/**/*.yaml'))
-    assert len(wanted) >= 9
+    wanted = sorted(p.relative_to(source) for p in source.glob('*/**/*.yaml'))
+    assert len(wanted) >= 9 and Path('jcse2022/gains/from_scratch.yaml') in wanted
     missing = [str(p) for p in wanted if not (site / p).is_file()]
     assert not missing, missing
