@@ -84,7 +84,8 @@ def test_the_summary_reads_the_worst_agent_s_exchange_lag(tmp_path):
     from ft_formation.report.bag import agent_timing
 
     def status(agent, p50, p99, messages='40'):
-        values = {'timing.ticks': '10', 'exchange_lag.messages': messages,
+        values = {'timing.ticks': '10', 'timing.lateness_p50_s': p50,
+                  'timing.lateness_p99_s': p99, 'exchange_lag.messages': messages,
                   'exchange_lag.p50_s': p50, 'exchange_lag.p99_s': p99,
                   'exchange_lag.max_s': p99, 'exchange_lag.above_dt': '0'}
         return DiagnosticStatus(hardware_id=f'agent_{agent}', values=[
@@ -100,7 +101,24 @@ def test_the_summary_reads_the_worst_agent_s_exchange_lag(tmp_path):
     for k, statuses in enumerate((first, last)):
         writer.write(conn, 10**18 + k, serialize_message(DiagnosticArray(status=statuses)))
     writer.close()
-    lag = agent_timing(tmp_path / 'bag')['exchange_lag']
+    timing = agent_timing(tmp_path / 'bag')
+    lag = timing['exchange_lag']
     assert sorted(lag['per_agent']) == [1, 2]           # the last status of each counts
     assert lag['p50_s'] == 0.004 and lag['p99_s'] == 0.006 and lag['max_s'] == 0.006
     assert math.isfinite(lag['per_agent'][1]['messages'])
+    # The same statuses carry the tick lateness: agents 3, 4 ('nan') are not read.
+    assert sorted(timing['per_agent']) == [1, 2]
+    assert timing['lateness_p50_s'] == 0.004 and timing['lateness_p99_s'] == 0.006
+
+
+def test_an_agent_reports_its_tick_lateness_only_once_it_ran_a_tick():
+    """Percentiles of how late the ticks ran; none before the first tick (no 'nan')."""
+    from ft_formation.nodes.agent import TickTiming
+    timing = TickTiming(0.02)
+    assert not any('lateness_p' in key for key in timing.values())
+    for k in range(100):
+        timing.tick(0.05 if k == 99 else 0.001, 0)
+    values = timing.values()
+    assert values['timing.late'] == 1 and values['timing.worst_lateness_s'] == 0.05
+    assert values['timing.lateness_p50_s'] == 0.001
+    assert 0.001 < values['timing.lateness_p99_s'] < 0.05

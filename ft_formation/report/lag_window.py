@@ -51,11 +51,9 @@ class LagWindow:
     def stats(self) -> dict:
         """Return ``{messages, p50_s, p99_s, max_s, above_dt}`` (None where nothing came)."""
         seen = self._values[:min(self.count, self._values.size)]
-        return {'messages': self.count,
-                'p50_s': float(np.percentile(seen, 50)) if seen.size else None,
-                'p99_s': float(np.percentile(seen, 99)) if seen.size else None,
-                'max_s': self.max if self.count else None,
-                'above_dt': self.above_dt}
+        p50, p99 = (float(p) for p in np.percentile(seen, (50, 99))) if seen.size else (None,) * 2
+        return {'messages': self.count, 'p50_s': p50, 'p99_s': p99,
+                'max_s': self.max if self.count else None, 'above_dt': self.above_dt}
 
     def diagnostic_values(self, prefix: str) -> dict:
         """Return :meth:`stats` as flat ``/diagnostics`` values ``<prefix>.<stat>``."""
