@@ -162,9 +162,12 @@ def run(path: str, out: str | None = None, say: Callable[[str], Any] = print,
     return 0
 
 
+def _run_from_cli(path: str, args) -> int:
+    """``ft-formation design``: :func:`run` with ``--out`` and ``--start``."""
+    return out_and_lines(lambda p, out, say: run(p, out, say, start=args.start))(path, args)
+
+
 register(METHOD, 'observer (A_f..D_f) and FTC (A_k..D_k) gains of the delayed leader-follower '
                  'FE/FTC by a delay-dependent (descriptor/Jensen) functional, gains direct',
          'seed 001 (J. Control Sci. Eng. 2022) loops (14), (36); Fridman-Shaked 2002',
-         lambda path, args: out_and_lines(
-             lambda p, out, say: run(p, out, say, start=args.start))(path, args),
-         'delayed fault estimation / FTC', options=('start',))
+         _run_from_cli, 'delayed fault estimation / FTC', options=('start',))

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ft_formation.design.delay_dependent_lmi import closed_loop
 from ft_formation.design.delay_roots import spectral_abscissa
 import numpy as np
 from scipy.optimize import minimize
@@ -58,10 +59,10 @@ class StaticStart:
 
 def plant_loop(loop, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(A_0, A_1)`` of the network loop with the static injection ``D``."""
-    N = loop.H.shape[0]
-    eye = np.eye(N)
-    return (np.kron(eye, loop.A) + np.kron(loop.H, loop.B_u @ D @ loop.C),
-            np.kron(eye, loop.A_d))
+    _, _, q, m, _ = loop.sizes
+    zero = {'D': D, 'C': np.zeros((q, 0)), 'B': np.zeros((0, m)), 'A': np.zeros((0, 0))}
+    A_cl, A_dcl = closed_loop(loop, zero)[:2]      # no compensator state: the plant part
+    return A_cl, A_dcl
 
 
 def _starting_points(size: int) -> list[np.ndarray]:

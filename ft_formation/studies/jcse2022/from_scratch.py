@@ -52,7 +52,7 @@ def scratch_scenario(designed_path, out: Path, gains: Path = FROM_SCRATCH_GAINS)
     return path
 
 
-def _levels(path: Path) -> dict | None:
+def _record(path: Path) -> dict:
     from ft_formation.core.gains_file import read_gains_file
     return read_gains_file(path, accept=('dynamic_compensation_ftc',)).meta
 
@@ -74,7 +74,7 @@ def scratch_section(designed_path, out: Path, duration, designed_row: dict,
             'injection of least spectral abscissa at d = 2 (design/delay_static_start.py) '
             'instead of the sign-fixed gains.', '']
     try:
-        meta = _levels(gains)
+        meta = _record(gains)
         path = scratch_scenario(designed_path, out, gains)
         scenario = load_scenario(path)
     except Exception as exc:       # a missing/corrupt file is reported, not fatal
