@@ -12,6 +12,7 @@ import warnings
 from ft_formation.core.engine import simulate
 from ft_formation.core.scenario import load_scenario
 from ft_formation.studies import find
+from ft_formation.studies.zhang2025 import VARIANTS
 from ft_formation.studies.zhang2025.report import CLAIMS, recovery_time, rmse, write_report
 import numpy as np
 import pytest
@@ -41,10 +42,10 @@ def test_rmse_windows():
 def test_short_report(tmp_path):
     study = find('zhang2025')
     runs = {}
-    for variant in ('fixed', 'printed'):
+    for variant in ('fixed', 'printed', 'distributed_fixed', 'distributed_fixed_received'):
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
-            scenario = load_scenario(study.scenario('sec5', variant))
+            scenario = load_scenario(study.directory / 'scenarios' / VARIANTS[variant])
         scenario = dataclasses.replace(scenario, duration=12.0)
         runs[variant] = (scenario, simulate(scenario))
     text = write_report(runs, tmp_path, {}, 'ft-formation reproduce zhang2025').read_text()
@@ -52,5 +53,7 @@ def test_short_report(tmp_path):
     assert 'Holds: **False**' in text            # Table 2 fails K_i1 > 1/(2 eta^2) I
     assert '| fixed | 1 (agent 2) |' in text and '| printed | 3 (agent 4) |' in text
     assert 'The erratum' in text and 'Not run' in text
+    assert 'declared (Assumption A1) against received' in text and 'T = 0.2 s' in text
+    assert '| distributed_fixed_received |' in text
     for name in ('tracking.png', 'erratum.png', 'a_hat.png', 'inputs.png'):
         assert (tmp_path / name).stat().st_size > 1000 and f'({name})' in text

@@ -1,9 +1,11 @@
 """
 Integration: the zhang2025 study's fixed law over ROS (not run by the seed session).
 
-One short run of ``scripts/run_formation.sh`` with ``fixed.yaml``: the leader trajectory
-and the three NN followers as nodes at 200 Hz, the printed term ``A^-1 O e'`` over the
-topics (every follower subscribed to the leader and both other followers). Checks: every
+Short runs of ``scripts/run_formation.sh``: ``fixed.yaml``, the leader trajectory and the
+three NN followers as nodes at 200 Hz, the printed term ``A^-1 O e'`` over the topics
+(every follower subscribed to the leader and both other followers); and
+``distributed_fixed_received.yaml``, the fully distributed law, whose ``P_0d''`` comes
+from the velocities received over the topics (with their delay). Checks: every
 agent ran and reported all its ticks; when the run kept real time (the NN agent is the
 heaviest so far: four agents at 200 Hz kept it here on a fast day, 14 % of a core per
 follower, and ran 76 % of their ticks late on a slow one), the followers track and the
@@ -22,25 +24,30 @@ from parity import require_real_time
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SCENARIO = REPO / 'ft_formation/studies/zhang2025/scenarios/fixed.yaml'
+SCENARIOS = REPO / 'ft_formation/studies/zhang2025/scenarios'
 DURATION = 12.0
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
+@pytest.fixture(scope='module', params=['fixed', 'distributed_fixed_received'])
+def variant(request):
+    return SCENARIOS / f'{request.param}.yaml'
+
+
 @pytest.fixture(scope='module')
-def scenario():
+def scenario(variant):
     from ft_formation.core.scenario import load_scenario
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')                # Table 2's gain condition
-        return dataclasses.replace(load_scenario(SCENARIO), duration=DURATION)
+        return dataclasses.replace(load_scenario(variant), duration=DURATION)
 
 
 @pytest.fixture(scope='module')
-def ros_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp('zhang2025_fixed')
+def ros_run(tmp_path_factory, variant):
+    out = tmp_path_factory.mktemp(f'zhang2025_{variant.stem}')
     proc = subprocess.run(
-        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
+        ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(variant),
          '--duration', str(DURATION), '--out', str(out), '--start-delay', '4'],
         env=isolated_ros_env(), capture_output=True, text=True, timeout=300)
     if proc.returncode != 0:

@@ -39,8 +39,11 @@ the whole graph, so the printed law is not distributed.
   formation graph and every ``O_k`` (global knowledge the printed law needs).
 
 Other choices and departures: ``P_0d''`` (the leader's acceleration, needed by every
-follower as printed, including those not pinned) is declared as ``leader_acceleration``
-(expressions of ``t``, the paper's Assumption A1): known, not received. The errors use the
+follower as printed, including those not pinned) is ``leader_acceleration``: expressions of
+``t`` (declared, the paper's Assumption A1), or ``{received_from: LEADER_ID,
+time_constant: T}`` (our departure, ``core/leader_acceleration.py``: differenced from the
+leader's received velocity, or from the neighbours' where the leader is not received). The
+errors use the
 neighbours' latest samples (one control period old offline, the link delay over ROS).
 ``G`` is the observer's ``gravity``. ``a_hat`` is integrated by Euler with clipping
 (``core/fault_adaptation.py``). The command is not saturated (the paper has no limit).
@@ -67,6 +70,7 @@ import warnings
 from ft_formation.core import fault_adaptation, fields
 from ft_formation.core.controllers.base import Controller, ControllerConfig
 from ft_formation.core.errors import ConfigError
+from ft_formation.core.leader_acceleration import DeclaredAcceleration, ReceivedAcceleration
 from ft_formation.core.position_loop import position_loop_indices
 from ft_formation.core.registry import lookup, Method, register
 import numpy as np
@@ -96,8 +100,8 @@ class AdaptiveSlidingModeConfig(ControllerConfig):
         ``index -> {O, K1, varrho, tau, r, k_a}`` (diagonals as arrays, scalars).
     eta, a0 : float
         Smallest effectiveness (``a_hat <= 1/eta``) and ``a_hat(0)``.
-    acceleration : VectorFunction
-        ``P_0d''(t)``.
+    acceleration : VectorFunction or dict
+        ``P_0d''(t)`` (declared), or ``{'leader': index, 'time_constant': T}`` (received).
     compensate_disturbance : bool
         Subtract ``d_hat`` (false: "without ESO").
     coupling_kind : str
@@ -228,6 +232,27 @@ def _per_member(value: Any, key: str, members: tuple, size: int | None,
     return {m: shared for m in members}
 
 
+def _leader_acceleration(value: Any, key: str, q: int, ctx, members: tuple):
+    """Read ``leader_acceleration``: q expressions of ``t``, or the received form."""
+    if not isinstance(value, dict):
+        acc = fields.time_vector(value, key, q, {'N': float(ctx.n_agents)})
+        fields.check_finite_on(acc, ctx.check_grid, key, 'leader_acceleration')
+        return acc
+    sec = fields.mapping(value, key, ('received_from', 'time_constant'), ('received_from',))
+    leader = fields.integer(sec['received_from'], fields.join_key(key, 'received_from'), lo=1,
+                            hi=ctx.n_agents) - 1
+    if leader in members:
+        raise ConfigError(fields.join_key(key, 'received_from'), f'agent {leader + 1} runs '
+                          'this law: received_from must be the leader')
+    tc = fields.real(sec.get('time_constant', 0.0), fields.join_key(key, 'time_constant'),
+                     lo=0.0)
+    for mode, g in enumerate(ctx.graphs):
+        if not any(j == leader for i in members for j, _ in g.in_neighbours(i)):
+            raise ConfigError(f'graphs.modes[{mode + 1}]', f'{key}: no follower receives '
+                              f'agent {leader + 1} (received_from) in this mode')
+    return {'leader': leader, 'time_constant': tc}
+
+
 def read(section: Any, key: str, ctx) -> AdaptiveSlidingModeConfig:
     """Validate the section (keys in ``params/README.md``); report the gain condition."""
     sec = fields.mapping(section, key, _KEYS, ('type', 'leader_acceleration', 'sliding_gain',
@@ -257,9 +282,8 @@ def read(section: Any, key: str, ctx) -> AdaptiveSlidingModeConfig:
     eta = fields.real(adapt['eta'], fields.join_key(akey, 'eta'), lo=0.0, lo_open=True, hi=1.0)
     a0 = fields.real(adapt.get('initial', 1.0), fields.join_key(akey, 'initial'), lo=1.0,
                      hi=1.0 / eta)
-    acc = fields.time_vector(sec['leader_acceleration'], k('leader_acceleration'), q,
-                             {'N': float(ctx.n_agents)})
-    fields.check_finite_on(acc, ctx.check_grid, k('leader_acceleration'), 'leader_acceleration')
+    acc = _leader_acceleration(sec['leader_acceleration'], k('leader_acceleration'), q, ctx,
+                               members)
     coupling = fields.string(sec.get('coupling', 'distributed'), k('coupling'), COUPLINGS)
     compensate = fields.boolean(sec.get('disturbance_compensation', True),
                                 k('disturbance_compensation'))
@@ -300,11 +324,15 @@ class AdaptiveSlidingMode(Controller):
         self.r, self.k_a = float(g['r']), float(g['k_a'])
         self.eta = config.eta
         self.a_hat = float(config.a0)
-        self.acc = config.acceleration
+        self.pos, self.vel = position_loop_indices(ctx.model.A, ctx.model.B)
+        if isinstance(config.acceleration, dict):
+            self.acc = ReceivedAcceleration(config.acceleration['leader'], self.vel, ctx.dt,
+                                            config.acceleration['time_constant'])
+        else:
+            self.acc = DeclaredAcceleration(config.acceleration)
         self.observer = ctx.observer
         self.G = np.asarray(ctx.observer_params['gravity'], dtype=float)
         self.c = 1.0 if config.compensate_disturbance else 0.0
-        self.pos, self.vel = position_loop_indices(ctx.model.A, ctx.model.B)
         self.payload_size = ctx.model.n
         self.dt = ctx.dt
         self.index = ctx.index
@@ -370,7 +398,7 @@ class AdaptiveSlidingMode(Controller):
         else:
             cancel = np.zeros_like(e_dot)
         E = (-self.G - self.c * self.observer.d_hat - cancel - self.K1 * Z
-             - self.varrho * np.tanh(Z / self.tau) + self.acc(inp.t))
+             - self.varrho * np.tanh(Z / self.tau) + self.acc(inp.t, consensus))
         self._E, self._Z = E, Z
         return self.a_hat * E, None
 

@@ -3,10 +3,12 @@ Study ``zhang2025``: quadrotor formation with an RBF-NN ESO and adaptive sliding
 
 Zhang et al. (2025), Sec. 5: one leader trajectory and three quadrotor followers (position
 loop), whole-vector loss of effectiveness at 10 s, a sinusoidal disturbance, 0-40 s. One
-case, ``sec5``: the law as printed and with the nominal-input fix of the NNESO (both run
-over ROS with ``--ros``), and offline the distributed variant of the term ``A^-1 O e'``
-and the two ablations. Every reading of the sign-stripped paper is in the scenario headers
-(``scenarios/``); the report code is ``report.py``.
+case, ``sec5``: the law as printed and with the nominal-input fix of the NNESO, and the
+fully distributed law (the distributed variant of the term ``A^-1 O e'`` with ``P_0d''``
+received, not declared), these three also over ROS with ``--ros``; offline also the
+distributed variant with ``P_0d''`` declared and the two ablations. Every reading of the
+sign-stripped paper is in the scenario headers (``scenarios/``); the report code is
+``report.py``.
 
 Methods used from the library: vehicles ``linear`` (the followers) and ``trajectory`` (the
 leader), observer ``nn_eso``, controllers ``adaptive_sliding_mode`` and ``open_loop``.
@@ -23,9 +25,10 @@ PAPER = Paper(
           'for QUAVs used in education and teaching under disturbances',
     venue='Drones 9(9), 630', year=2025, doi='10.3390/drones9090630')
 
-#: The variants the report compares, in its order (the first two run over ROS).
+#: The variants the report compares, in its order (the case's run over ROS).
 VARIANTS = {'fixed': 'fixed.yaml', 'printed': 'printed.yaml',
             'distributed_fixed': 'distributed_fixed.yaml',
+            'distributed_fixed_received': 'distributed_fixed_received.yaml',
             'distributed_printed': 'distributed_printed.yaml',
             'without_eso': 'without_eso.yaml', 'without_rbfnn': 'without_rbfnn.yaml'}
 
@@ -58,5 +61,6 @@ STUDY = Study(
     name='zhang2025', paper=PAPER,
     summary='quadrotor leader-follower formation: RBF-NN ESO, adaptive fault observer a = '
             '1/rho, adaptive sliding-mode law; printed, fixed, distributed, two ablations',
-    cases={'sec5': {'fixed': 'fixed.yaml', 'printed': 'printed.yaml'}},
+    cases={'sec5': {'fixed': 'fixed.yaml', 'printed': 'printed.yaml',
+                    'distributed_fixed_received': 'distributed_fixed_received.yaml'}},
     report=_report, directory=Path(__file__).resolve().parent)

@@ -173,6 +173,25 @@ def _coupling_section(metrics: dict) -> list[str]:
     return lines + ['']
 
 
+def _received_section(runs: dict, metrics: dict) -> list[str]:
+    """Compare P_0d'' declared (Assumption A1) with P_0d'' received, distributed law."""
+    a, b = 'distributed_fixed', 'distributed_fixed_received'
+    if a not in metrics or b not in metrics:
+        return []
+    tc = runs[b][0].agent_type(1).controller.acceleration['time_constant']
+    lines = ["## P_0d'': declared (Assumption A1) against received", '',
+             'Distributed law, fixed NNESO. Received: followers 1 and 3 difference the '
+             "leader's received velocity; follower 2, not pinned, the mean of its two "
+             f"neighbours' (`core/leader_acceleration.py`), filtered with T = {tc:g} s.", '',
+             '| follower | RMSE [0, 40] declared / received (m) | RMSE (10, 40] declared / '
+             'received (m) | final error declared / received (m) |', '|---|---|---|---|']
+    for r, s in zip(metrics[a], metrics[b]):
+        lines.append(f"| {r['follower']} | {r['rmse_all']:.3f} / {s['rmse_all']:.3f} | "
+                     f"{r['rmse_post']:.3f} / {s['rmse_post']:.3f} | "
+                     f"{r['final_error']:.3f} / {s['final_error']:.3f} |")
+    return lines + ['']
+
+
 def _gain_section(runs) -> list[str]:
     scenario = runs['printed'][0] if 'printed' in runs else next(iter(runs.values()))[0]
     check = scenario.agent_type(1).controller.check
@@ -188,7 +207,8 @@ def _gain_section(runs) -> list[str]:
 
 
 def _claims(metrics: dict) -> list[str]:
-    names = [v for v in ('fixed', 'printed', 'distributed_fixed', 'without_eso') if v in metrics]
+    names = [v for v in ('fixed', 'printed', 'distributed_fixed', 'distributed_fixed_received',
+                         'without_eso') if v in metrics]
     lines = ['## Claims', '', 'Each verdict applies the written rule to our runs; '
              '"holds" / "fails" say nothing about the paper\'s own simulation, which we cannot '
              'see (figures missing from the text).', '',
@@ -219,8 +239,8 @@ def _claims(metrics: dict) -> list[str]:
 def _ros_section(runs, ros) -> list[str]:
     if not ros:
         return ['## Over ROS', '', 'Not run (`ft-formation reproduce zhang2025 --ros` runs '
-                "the variants fixed and printed, one node per agent, at the scenarios' "
-                '200 Hz).', '']
+                'the variants fixed, printed and distributed_fixed_received, one node per '
+                "agent, at the scenarios' 200 Hz).", '']
     lines = ['## Over ROS: parity with the offline engine', '',
              '| variant | follower | max abs(P_ros - P_offline) (m) | RMSE (10, 40] ROS (m) | '
              'offline (m) |', '|---|---|---|---|---|']
@@ -267,6 +287,8 @@ def write_report(runs: dict, out_dir, ros: dict, command: str) -> Path:
         "* printed: Eq. (19), (24), (38)-(40) as printed (A^-1 O e' over the topics);",
         '* fixed: the same with the nominal input u / a_hat in the NNESO (the erratum fix);',
         "* distributed_*: the term A^-1 O e' replaced by O_i e_i' / sum_j a_ij (departure);",
+        "* distributed_fixed_received: also P_0d'' from received velocities, not declared "
+        '(departure from Assumption A1);',
         '* without_eso: fixed without -K_1d x_hat_4 in Eq. (19) (our reading of Fig. 11);',
         '* without_rbfnn: fixed without the NN term of Eq. (24) (our reading of Fig. 12).', '',
         '## Metrics', '']
@@ -281,7 +303,9 @@ def write_report(runs: dict, out_dir, ros: dict, command: str) -> Path:
                   'subtracts the command from itself. The fix (fixed) tracks; a_hat is '
                   'then not identifiable (the ESO absorbs the mismatch) and does not reach '
                   'a_i, except without the ESO term (without_eso).', '']
-    lines += _coupling_section(metrics) + _gain_section(runs) + _claims(metrics)
+    lines += (_coupling_section(metrics) + _received_section(runs, metrics)
+              + _gain_section(runs)
+              + _claims(metrics))
     lines += _ros_section(runs, ros)
     from ft_formation.studies.zhang2025.figures import draw_figures
     figures = draw_figures(runs, out)
