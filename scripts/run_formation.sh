@@ -11,7 +11,8 @@ usage() {
 usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--start-delay S]
                                 [--team-wait S]
                                 [--no-live-faults] [--agents-per-process K | --one-process-per-agent]
-                                [--telemetry-every K] [--agents FIRST-LAST] [--restart]
+                                [--telemetry-every K] [--agents FIRST-LAST]
+                                [--restart [--restart-timeout S]]
                                 [--vehicle-node [--odometry POS VEL]]
 
   --scenario FILE   scenario file (default params/default.yaml)
@@ -45,6 +46,10 @@ usage: scripts/run_formation.sh [--scenario FILE] [--duration S] [--out DIR] [--
                     mode path and fault state; with --vehicle-node also a dead agent
                     process, which rejoins from its vehicle's measurements (without it
                     agents are not restarted: one would re-simulate its vehicle from 0)
+  --restart-timeout S
+                    a restarted process that has logged nothing at INFO or above S
+                    seconds after its start (default 20) is taken as hung, killed and
+                    started again (counted as a restart)
 
 A process that dies during the run (other than the recorder) is reported and the run goes
 on without it (logs/deaths.txt). Exit status: 0, 1 if the recorder failed, 2 for bad
@@ -65,6 +70,7 @@ per_process=auto
 telemetry_every=1
 agents=""
 restart=false
+restart_timeout=20
 vehicle_node=false
 odometry=()
 while [ "$#" -gt 0 ]; do
@@ -80,6 +86,7 @@ while [ "$#" -gt 0 ]; do
         --telemetry-every) telemetry_every=${2:?--telemetry-every needs a number}; shift 2 ;;
         --agents) agents=${2:?--agents needs FIRST-LAST}; shift 2 ;;
         --restart) restart=true; shift ;;
+        --restart-timeout) restart_timeout=${2:?--restart-timeout needs seconds}; shift 2 ;;
         --vehicle-node) vehicle_node=true; shift ;;
         --odometry) odometry=(-p "odometry_position:=[${2:?--odometry needs POS VEL}]"
                               -p "odometry_velocity:=[${3:?--odometry needs POS VEL}]")
@@ -89,6 +96,9 @@ while [ "$#" -gt 0 ]; do
     esac
 done
 [ -f "$scenario" ] || { echo "run_formation.sh: $scenario: file not found" >&2; exit 2; }
+[[ $restart_timeout =~ ^[1-9][0-9]*$ ]] || {
+    echo "run_formation.sh: --restart-timeout: expected whole seconds >= 1, got" \
+         "'$restart_timeout'" >&2; exit 2; }
 scenario=$(cd -P -- "$(dirname -- "$scenario")" && pwd)/$(basename -- "$scenario")
 
 # shellcheck source=scripts/ros_env.sh
@@ -173,13 +183,33 @@ start() {  # start LOGNAME EXE ARGS... : one process, logged, its pid and comman
     echo "$log $!" >>"$out/logs/pids.txt"
 }
 restarts=()
+awaiting=()       # k -> "START_S LOG_LINES" of a restarted process not yet heard from
 restart_process() {  # restart_process K : the same command again, its log appended
     local k=$1
+    local log="$out/logs/${names[$k]}.log"
+    awaiting[$k]="$(date +%s) $(wc -l <"$log")"
     eval "set -- ${cmds[$k]}"
-    ( ft_exec "$@" ) >>"$out/logs/${names[$k]}.log" 2>&1 &
+    ( ft_exec "$@" ) >>"$log" 2>&1 &
     pids[$k]=$!
     restarts[$k]=$(( ${restarts[$k]:-0} + 1 ))
     echo "${names[$k]} $!" >>"$out/logs/pids.txt"
+}
+# A process started after a kill -9 can hang in start-up (once seen: an agent that never
+# logged a line; Fast DDS's shared-memory port mutex left locked by the killed process is
+# the lead, docs/topics.md). Every node logs at INFO once its node exists; one that has
+# not after restart_timeout s is killed, and the loop below starts it again.
+check_restarted() {  # check_restarted K : clear, or kill a hung restarted process
+    local k=$1 since lines
+    read -r since lines <<<"${awaiting[$k]}"
+    if tail -n "+$((lines + 1))" "$out/logs/${names[$k]}.log" | grep -Eq '(INFO|WARN|ERROR)'; then
+        unset "awaiting[$k]"
+    elif [ $(( $(date +%s) - since )) -ge "$restart_timeout" ]; then
+        unset "awaiting[$k]"
+        echo "warning: ${names[$k]} logged nothing ${restart_timeout} s after its restart;" \
+             "taken as hung and killed" >&2
+        echo "${names[$k]} hung after restart, killed" >>"$out/logs/deaths.txt"
+        kill -9 "${pids[$k]}" 2>/dev/null || true
+    fi
 }
 
 echo "run $name: $n_agents agents ($per_process per process), ${run_s} s," \
@@ -234,6 +264,7 @@ while kill -0 "${pids[0]}" 2>/dev/null; do
     for k in "${!pids[@]}"; do
         [ "$k" -eq 0 ] && continue
         case " ${dead[*]-} " in *" $k "*) continue ;; esac
+        [ -n "${awaiting[$k]+x}" ] && check_restarted "$k"
         kill -0 "${pids[$k]}" 2>/dev/null && continue
         rc=0
         wait "${pids[$k]}" 2>/dev/null || rc=$?

@@ -32,17 +32,18 @@ DISCOVERY = 2.5
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def _pid_of(out: Path, name: str, timeout: float = 60.0) -> int:
+def _pid_of(out: Path, name: str, timeout: float = 60.0, nth: int = 1) -> int:
+    """Return the pid of the ``nth`` start of process ``name`` (from logs/pids.txt)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         path = out / 'logs' / 'pids.txt'
         if path.exists():
-            for line in path.read_text().splitlines():
-                parts = line.split()
-                if len(parts) == 2 and parts[0] == name:
-                    return int(parts[1])
-        time.sleep(0.2)
-    raise AssertionError(f'{name} never appeared in pids.txt')
+            found = [int(parts[1]) for parts in map(str.split, path.read_text().splitlines())
+                     if len(parts) == 2 and parts[0] == name]
+            if len(found) >= nth:
+                return found[nth - 1]
+        time.sleep(0.02 if nth > 1 else 0.2)
+    raise AssertionError(f'{name} never appeared {nth} time(s) in pids.txt')
 
 
 def _sleep_until_run_time(out: Path, t: float, timeout: float = 90.0) -> float:
@@ -98,9 +99,13 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
     ``--restart``: kill -9 of the topology manager and of the fault injector after a live
     fault command; both are started again and the run keeps its time origin (no agent
     refuses a topology message), the offline engine's mode path and the live fault.
-    Failing case: without ``origin_file`` / ``state_file`` a new manager picks a new
+    The injector's first restart is made to hang (SIGSTOP before it has logged a line,
+    as the one unexplained hung restart did): with ``--restart-timeout 3`` the script
+    kills it and starts a third, which comes up with the live fault.
+    Failing cases: without ``origin_file`` / ``state_file`` a new manager picks a new
     origin (``RunClock`` refuses it, counted) and a new injector publishes the
-    scenario's schedule without the live fault.
+    scenario's schedule without the live fault; without the restart watchdog the hung
+    injector stays (two starts in pids.txt, no "hung" line in deaths.txt).
     """
     from ft_formation.core.engine import switching_path, with_duration
     from ft_formation.core.scenario import load_scenario
@@ -110,7 +115,8 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
     env = isolated_ros_env()
     proc = subprocess.Popen(
         ['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario', str(SCENARIO),
-         '--duration', str(DURATION), '--out', str(out), '--restart'],
+         '--duration', str(DURATION), '--out', str(out), '--restart',
+         '--restart-timeout', '3'],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         manager = _pid_of(out, 'topology_manager')
@@ -121,6 +127,9 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
             env=env, capture_output=True, text=True, timeout=60)
         assert fault.returncode == 0, fault.stdout + fault.stderr
         os.kill(injector, signal.SIGKILL)
+        hung = _pid_of(out, 'fault_injector', nth=2)       # its first restart: made to hang
+        os.kill(hung, signal.SIGSTOP)
+        hung_log = (out / 'logs' / 'fault_injector.log').read_text()
         time.sleep(1.0)
         killed = time.time() - start
         os.kill(manager, signal.SIGKILL)
@@ -130,8 +139,16 @@ def test_restarted_manager_and_injector_keep_origin_modes_and_faults(tmp_path):
             proc.kill()
     assert proc.returncode == 0, stdout[-2000:] + stderr[-2000:]
     deaths = (out / 'logs' / 'deaths.txt').read_text().splitlines()
-    assert sorted(deaths) == ['fault_injector signal 9 restarted',
+    assert sorted(deaths) == ['fault_injector hung after restart, killed',
+                              'fault_injector signal 9 restarted',
+                              'fault_injector signal 9 restarted',
                               'topology_manager signal 9 restarted'], deaths
+    starts = [line for line in (out / 'logs' / 'pids.txt').read_text().splitlines()
+              if line.startswith('fault_injector ')]
+    injector_log = (out / 'logs' / 'fault_injector.log').read_text()
+    # stopped before it logged (else the test did not make a hang), and the third came up
+    assert hung_log.count('faults published') == 1, hung_log[-500:]
+    assert len(starts) == 3 and injector_log.count('faults published') == 2, injector_log
     scenario = with_duration(load_scenario(SCENARIO), DURATION)
     ros = scenario_trace_from_bag(out / 'bag', scenario)
     # The mode every agent ran in is the offline path's (up to a tick at a switch), but

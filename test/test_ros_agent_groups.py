@@ -109,7 +109,9 @@ def test_a_grouped_run_is_the_same_run(tmp_path):
 
 
 @pytest.mark.parametrize('option,value', [('--agents-per-process', '0'),
-                                          ('--team-wait', '-1'), ('--team-wait', '1.2.3')])
+                                          ('--team-wait', '-1'), ('--team-wait', '1.2.3'),
+                                          ('--restart-timeout', '0'),
+                                          ('--restart-timeout', '2.5')])
 def test_the_run_script_refuses_a_bad_split_or_wait(tmp_path, option, value):
     proc = subprocess.run(['bash', str(REPO / 'scripts' / 'run_formation.sh'),
                            option, value, '--out', str(tmp_path)],

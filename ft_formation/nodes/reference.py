@@ -31,6 +31,9 @@ class ReferenceNode(Node):
         self._names = schemas.labels('reference', {'n': len(self.scenario.reference)})
         self.diagnostics = Diagnostics(self, 'reference')
         self.create_timer(1.0 / rate, self._tick)
+        # Every node logs once it is up: run_formation.sh takes a restarted one that has
+        # not as hung (--restart-timeout).
+        self.get_logger().info(f'reference r(t) of {self.scenario.name!r} at {rate:g} Hz')
 
     def _tick(self) -> None:
         t = self.clock.t()
