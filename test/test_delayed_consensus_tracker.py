@@ -115,3 +115,38 @@ def test_validation():
     with pytest.raises(ValueError, match='full column rank'):
         feasibility_residual(A, np.ones((4, 2)), np.zeros(4), np.zeros(4), np.zeros(4),
                              np.zeros(4))
+
+
+def test_one_formula_for_an_agent_a_team_and_a_batch_with_a_mode_per_run():
+    """
+    ``command_stacked`` with a mode per run equals ``command`` agent by agent.
+
+    Failing case: the batch's runs all taking the first run's mode differ.
+    """
+    from ft_formation.core.controllers.base import NeighbourSample
+    from ft_formation.core.controllers.delayed_consensus_tracker import lane_disagreement
+    rng = np.random.default_rng(7)
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0], [1.0]])
+    K1 = [rng.normal(size=(1, 2)) for _ in range(3)]
+    K2 = [rng.normal(size=(1, 2)) for _ in range(3)]
+    ctl = FormationController(A, B, K1, K2, compensate=True)
+    runs, agents, lanes = 4, 3, 5
+    mode = np.array([0, 2, 1, 2])
+    e = rng.normal(size=(runs, agents, 2))
+    psi, f_hat = rng.normal(size=(agents, 1)), rng.normal(size=(runs, agents, 1))
+    w = rng.uniform(0.0, 2.0, size=(runs, lanes))
+    own, theirs = rng.normal(size=(runs, lanes, 2)), rng.normal(size=(runs, lanes, 2))
+    recv = np.array([0, 0, 1, 2, 2])
+    incidence = np.zeros((agents, lanes))
+    incidence[recv, np.arange(lanes)] = 1.0
+    dis = lane_disagreement(w, own, theirs, incidence)
+    batch = ctl.command_stacked(mode, e, dis, psi[None], f_hat)
+    for r in range(runs):
+        for i in range(agents):
+            samples = [NeighbourSample(w[r, lane], own[r, lane], theirs[r, lane], 9, 0.0)
+                       for lane in range(lanes) if recv[lane] == i]
+            one = ctl.command(int(mode[r]), e[r, i], samples, psi[i], f_hat[r, i])
+            assert np.allclose(batch[r, i], one, rtol=0, atol=1e-12)
+    same_mode = ctl.command_stacked(np.zeros(runs, dtype=int), e, dis, psi[None], f_hat)
+    assert np.max(np.abs(same_mode - batch)) > 1e-3

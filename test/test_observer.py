@@ -140,3 +140,30 @@ def test_register_observer_plugs_in_new_kind():
         register_observer('test_scaled', factory)
     with pytest.raises(ValueError, match="'other'"):
         make_observer('test_scaled', A_DI, B_DI, np.eye(2), DT, other=1)
+
+
+def test_the_stacked_update_is_filterpys_on_every_row():
+    """
+    ``update_stacked`` on (runs, agents) rows equals filterpy's update run per row.
+
+    Failing case: a predict without the input term (``Gamma u`` left out) differs.
+    """
+    A = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    rng = np.random.default_rng(4)
+    rows = [ExtendedStateObserver(A, B, np.eye(4), DT) for _ in range(6)]
+    xa = rng.normal(size=(2, 3, 6))
+    for obs, start in zip(rows, xa.reshape(6, 6)):
+        obs.reset(start[:4], start[4:])
+    for _ in range(20):
+        u, y = rng.normal(size=(2, 3, 2)), rng.normal(size=(2, 3, 4))
+        xa = rows[0].update_stacked(xa, u, y)
+        for obs, uk, yk in zip(rows, u.reshape(6, 2), y.reshape(6, 4)):
+            obs.update(uk, yk)
+        single = np.array([np.concatenate([o.x_hat, o.f_hat]) for o in rows])
+        assert np.max(np.abs(xa.reshape(6, 6) - single)) < 1e-12
+    obs = rows[0]
+    no_input = xa @ obs.Phi.T
+    no_input = no_input + (y - no_input @ obs.H.T) @ obs.K.T
+    assert np.max(np.abs(no_input - obs.update_stacked(xa, u, y))) > 1e-3

@@ -13,15 +13,19 @@ What is shared with the single-run engine, not rewritten:
   the noise generator keyed by ``(seed, agent)``), the observer, controller, offsets and
   links of one template :class:`~ft_formation.core.agent.AgentCore` per agent; the
   switching path of each seed is :func:`~ft_formation.core.engine.switching_path`;
-* per tick: the controller's feed-forward ``psi`` (:meth:`FormationController.psi`), its
-  gains ``K1``/``K2`` per mode, the faults' own ``_apply``, the delay model's ``delay``
-  and the loss model's ``lost``, the observer's matrices (``Phi``, ``Gamma``, ``H``,
-  ``K``) and the plant's (``Phi``, ``Gamma_u``, ``Cy``, ``noise_std``).
+* per tick, the same functions as the single run, called on arrays ``(R, N, ...)``
+  (shape-polymorphic: one agent, a team, the runs of a batch): Eq. (7) of seed 000
+  (:meth:`FormationController.command_stacked`, a mode per run) and its neighbour sum
+  (:func:`~ft_formation.core.controllers.delayed_consensus_tracker.lane_disagreement`),
+  the plant step (:func:`~ft_formation.core.plant.propagate`), the faults' own
+  ``_apply``, the controller's feed-forward ``psi``, the delay model's ``delay`` and the
+  loss model's ``lost``. The observer's predict-correct is the ESO's own
+  :meth:`~ft_formation.core.eso.ExtendedStateObserver.update_stacked`: filterpy's two
+  steady-state lines on stacked rows (filterpy's filter takes one measurement per call),
+  checked against filterpy to 1e-12.
 
-The arithmetic of one period (the order of ``core/agent.py``, ``AgentCore.step``) is
-written here on arrays ``(R, N, ...)``: plant output, observer predict-correct
-(``filterpy``'s steady-state ``x = Phi x + Gamma u``, ``x = x + K (y - H x)``), Eq. (7)
-of seed 000, faults, plant step. The link model is the state machine of
+What is left here is the order of one period (that of ``AgentCore.step``: plant output,
+observer, Eq. (7), faults, plant step) and the bookkeeping. The link model is the state machine of
 :class:`~ft_formation.core.channel.Link` restricted to a release time increasing with
 the stamp (a deterministic delay, checked) and a stateless loss: then the pending store
 is a prefix of the offered samples and its counters follow from counts (see
@@ -40,9 +44,11 @@ import time
 
 from ft_formation.core.agent import AgentCore
 from ft_formation.core.channel import DOMAIN_LINK
+from ft_formation.core.controllers.delayed_consensus_tracker import lane_disagreement
 from ft_formation.core.counter_batch import counter_uniforms_array
 from ft_formation.core.engine import STATE_BOUND, switching_path, with_seed
 from ft_formation.core.faults import Bias, fault_from_spec, LossOfEffectiveness
+from ft_formation.core.plant import propagate
 from ft_formation.core.registry import lookup
 from ft_formation.core.run_trace import Trace, trace_layout
 from ft_formation.core.vehicles import VehicleContext
@@ -285,13 +291,11 @@ def simulate_batch(scenario, seeds, progress=None, plan: BatchPlan | None = None
     cy = agents[0].plant.Cy
     has_noise = agents[0].plant.noise_std is not None
     obs = agents[0].observer
-    o_phi, o_gam, o_h, o_k = obs.Phi, obs.Gamma, obs.H, obs.K
     xa = np.zeros((runs, n_agents, n + q))
     xa[:, :, :n] = np.asarray(scenario.x0, dtype=float)[None]
     law, bypass_psi, hist_len = plan.law, plan.bypass_psi, plan.hist_len
     h, r_ref, psi, chains = plan.h, plan.r, plan.psi, plan.chains
     t_grid = np.arange(n_ticks) * dt
-    k1t, k2t = law.K1.transpose(0, 2, 1), law.K2.transpose(0, 2, 1)
     zero_q = np.zeros((runs, n_agents, q))
     # Switching: each seed's path, as the single run draws it.
     paths = [switching_path(with_seed(scenario, seed)) for seed in seeds]
@@ -316,9 +320,7 @@ def simulate_batch(scenario, seeds, progress=None, plan: BatchPlan | None = None
             y = x @ cy.T + noise[:, :, k] if has_noise else x @ cy.T
             usable = _link_tick(links, k, t, mode)
             if k > 0:
-                # filterpy's predict_steadystate then update_steadystate (core/eso.py).
-                xa = xa @ o_phi.T + u_prev @ o_gam.T
-                xa = xa + (y - xa @ o_h.T) @ o_k.T
+                xa = obs.update_stacked(xa, u_prev, y)
             x_hat, f_hat = xa[:, :, :n], xa[:, :, n:]
             xi = x_hat - h[k][None]
             xi_hist[:, k] = xi
@@ -330,12 +332,10 @@ def simulate_batch(scenario, seeds, progress=None, plan: BatchPlan | None = None
             w = np.where(own_ok, topo.weight[mode], 0.0)
             used[:, :, k] = np.where(own_ok, links.cur * dt, np.nan)
             # sum_j a_ij (xi_i(s_j) - xi_j(s_j)) per receiver (absent samples weigh 0).
-            dis = topo.incidence_t @ (w[..., None] * (own - theirs))
+            dis = lane_disagreement(w, own, theirs, topo.incidence_t)
             e = x_hat - h[k][None] - r_ref[k][None, None]
             base = zero_q if bypass_psi else psi[k][None]
-            v = base - e @ k1t[mode] - dis @ k2t[mode]
-            if law.compensate:
-                v = v - f_hat
+            v = law.command_stacked(mode, e, dis, base, f_hat)
             u = v.copy()
             for i, chain in enumerate(chains):
                 for c, faults in chain:
@@ -349,7 +349,7 @@ def simulate_batch(scenario, seeds, progress=None, plan: BatchPlan | None = None
                 u = u + psi[k][None]
             rec['x'][:, k], rec['x_hat'][:, k] = x, x_hat
             rec['u_cmd'][:, k], rec['u'][:, k], rec['f_hat'][:, k] = v, u, f_hat
-            x = (phi @ x[..., None])[..., 0] + (gam @ u[..., None])[..., 0]
+            x = propagate(phi, gam, x, u)
             u_prev = v
             # The divergence guard of the single-run engine (engine._diverged): a NaN
             # fails the comparison, so "not <= bound" catches it with the overflows.

@@ -271,6 +271,28 @@ class ExtendedStateObserver:
         kf.P = self.P_post.copy()
         return kf
 
+    def update_stacked(self, xa: np.ndarray, u_cmd: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """
+        Return :meth:`update` for rows of any leading shape (the runs and agents of a batch).
+
+        filterpy's ``predict_steadystate`` then ``update_steadystate``, ``x = Phi x +
+        Gamma u`` then ``x = x + K (y - H x)``, on stacked rows: filterpy's filter takes
+        one ``(dim_z, 1)`` measurement per call (``reshape_z`` refuses more), so a batch
+        cannot call it; ``test/test_observer.py`` checks the two agree to 1e-12.
+
+        Parameters
+        ----------
+        xa : numpy.ndarray
+            ``(..., n + q)`` augmented estimates ``[x_hat, f_hat]``.
+        u_cmd : numpy.ndarray
+            ``(..., q)`` commands held over the step that just ended.
+        y : numpy.ndarray
+            ``(..., p)`` measurements taken after it.
+
+        """
+        xa = xa @ self.Phi.T + u_cmd @ self.Gamma.T
+        return xa + (y - xa @ self.H.T) @ self.K.T
+
     def update(self, u_cmd: ArrayLike, y: ArrayLike) -> None:
         """
         Predict over the step just ended with ``u_cmd`` held, then correct with ``y``.

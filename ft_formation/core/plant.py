@@ -28,10 +28,22 @@ from numpy.typing import ArrayLike
 import scipy.linalg
 
 __all__ = ['DELTA_A_SAMPLING', 'LinearPlant', 'as_matrix', 'expm_taylor', 'positive_number',
-           'zoh_discretise']
+           'propagate', 'zoh_discretise']
 
 #: Where in the step ``[t_k, t_k + dt)`` a time-varying ``Delta A(t)`` is sampled.
 DELTA_A_SAMPLING = ('start', 'midpoint')
+
+
+def propagate(phi: np.ndarray, gamma: np.ndarray, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """
+    Return ``Phi x + Gamma u``, the zero-order-hold step, for rows of any leading shape.
+
+    One plant (``(n, n)``, ``(n, q)``, ``(n,)``, ``(q,)``) or stacks with their own
+    matrices (``(..., n, n)``, ``(..., n, q)``, ``(..., n)``, ``(..., q)``: the runs and
+    agents of a batch, each with its plant error): :meth:`LinearPlant.step` and
+    ``core/batch_engine.py`` both step through it.
+    """
+    return (phi @ x[..., None])[..., 0] + (gamma @ u[..., None])[..., 0]
 
 
 def as_matrix(value: ArrayLike, name: str, rows: int | None = None,
@@ -359,7 +371,7 @@ class LinearPlant:
         xv = self._xi0 if xi is None else self._vector(xi, self.n, 'xi')
         if self.delta_A is not None:
             self._discretise_at(self.t if t is None else float(t))
-        self.x = self.Phi @ self.x + self.Gamma_u @ u + self.Gamma_w @ wv
+        self.x = propagate(self.Phi, self.Gamma_u, self.x, u) + self.Gamma_w @ wv
         if self.interaction:
             self.x = self.x + self.Gamma_xi @ xv
         # k dt rather than a running sum: no drift of the clock that delta_A is read at.

@@ -179,6 +179,10 @@ class FormationController:
         self.compensate = bool(compensate)
         self.B_bar = np.linalg.pinv(self.B)
         self._bbar_a = self.B_bar @ self.A
+        # (modes, n, q): one product ``e @ K^T`` then serves row vectors of any leading
+        # shape: one agent (n,), a team (N, n), the runs of a batch (R, N, n).
+        self._K1t = np.ascontiguousarray(self.K1.transpose(0, 2, 1))
+        self._K2t = np.ascontiguousarray(self.K2.transpose(0, 2, 1))
 
     def psi(self, h: ArrayLike, hdot: ArrayLike, r: ArrayLike, rdot: ArrayLike) -> np.ndarray:
         """
@@ -216,11 +220,10 @@ class FormationController:
         """
         if not consensus:
             return None
-        total = None
-        for a_ij, xi_i, xi_j in consensus:
-            term = a_ij * (np.asarray(xi_i, float) - np.asarray(xi_j, float))
-            total = term if total is None else total + term
-        return total
+        weights = np.array([c[0] for c in consensus], dtype=float)
+        own = np.array([c[1] for c in consensus], dtype=float)
+        theirs = np.array([c[2] for c in consensus], dtype=float)
+        return lane_disagreement(weights, own, theirs)
 
     def command(self, mode: int, e: np.ndarray,
                 consensus: Sequence[tuple[float, np.ndarray, np.ndarray]],
@@ -249,43 +252,68 @@ class FormationController:
             ``(q,)`` command (before actuator faults).
 
         """
-        u = psi - self.K1[mode] @ e
-        dis = self.disagreement(consensus)
-        if dis is not None:
-            u = u - self.K2[mode] @ dis
-        if self.compensate and f_hat is not None:
-            u = u - f_hat
-        return u
+        return self.command_stacked(mode, e, self.disagreement(consensus), psi, f_hat)
 
-    def command_stacked(self, mode: int, e: np.ndarray, disagreement: np.ndarray,
+    def command_stacked(self, mode, e: np.ndarray, disagreement: np.ndarray | None,
                         psi: np.ndarray, f_hat: np.ndarray | None = None) -> np.ndarray:
         """
-        Return the commands of all agents at once (vectorised Eq. (7)).
+        Return Eq. (7) for rows of any leading shape: the one formula of the protocol.
+
+        The single agent (:meth:`command`), a whole team and the runs of a batch
+        (``core/batch_engine.py``) all come here.
 
         Parameters
         ----------
-        mode : int
-            Active topology mode, 0-based.
+        mode : int or numpy.ndarray of int
+            Active topology mode, 0-based; an array gives one mode per leading index
+            (the runs of a batch: shape ``(R,)`` for ``e`` of shape ``(R, N, n)``).
         e : numpy.ndarray
-            ``(N, n)`` tracking errors.
-        disagreement : numpy.ndarray
-            ``(N, n)`` rows ``sum_j a_ij (xi_i(s_j) - xi_j(s_j))``; for the delay-free
-            case with Laplacian ``L`` this is ``L @ xi``.
+            ``(..., n)`` tracking errors.
+        disagreement : numpy.ndarray or None
+            ``(..., n)`` rows ``sum_j a_ij (xi_i(s_j) - xi_j(s_j))`` (for the delay-free
+            case with Laplacian ``L``: ``L @ xi``); None for no neighbour term.
         psi : numpy.ndarray
-            ``(N, q)`` feed-forwards.
+            ``(..., q)`` feed-forwards (broadcast against the rows).
         f_hat : numpy.ndarray, optional
-            ``(N, q)`` fault estimates; used only if ``compensate``.
+            ``(..., q)`` fault estimates; used only if ``compensate``.
 
         Returns
         -------
         numpy.ndarray
-            ``(N, q)`` commands.
+            ``(..., q)`` commands.
 
         """
-        u = psi - e @ self.K1[mode].T - disagreement @ self.K2[mode].T
+        u = psi - e @ self._K1t[mode]
+        if disagreement is not None:
+            u = u - disagreement @ self._K2t[mode]
         if self.compensate and f_hat is not None:
             u = u - f_hat
         return u
+
+
+def lane_disagreement(weights: np.ndarray, own: np.ndarray, theirs: np.ndarray,
+                      incidence: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return ``sum_j a_ij (xi_i(s_j) - xi_j(s_j))`` over links ("lanes"), seed 000 Eq. (7).
+
+    Parameters
+    ----------
+    weights : numpy.ndarray
+        ``(..., L)`` weight ``a_ij`` per lane (0 for a lane with no sample in use).
+    own, theirs : numpy.ndarray
+        ``(..., L, n)`` the receiver's and the sender's ``xi`` at the sample's stamp.
+    incidence : numpy.ndarray, optional
+        ``(N, L)``, 1 where lane ``l`` ends at agent ``i``: the sums of a whole team;
+        None sums every lane (one agent's own samples).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., n)``, or ``(..., N, n)`` with ``incidence``.
+
+    """
+    terms = weights[..., None] * (own - theirs)
+    return terms.sum(axis=-2) if incidence is None else incidence @ terms
 
 
 def _gain_stack(gains: Sequence[ArrayLike], name: str, q: int, n: int) -> np.ndarray:
