@@ -37,10 +37,10 @@ def _report(study, case, out, bags, options):
     """Write the case's report from offline runs of every variant (and the ROS bags given)."""
     from ft_formation.core.engine import simulate
     from ft_formation.core.scenario import load_scenario
-    from ft_formation.report.bag import scenario_trace_from_bag
+    from ft_formation.report.bag import agent_timing, scenario_trace_from_bag
     from ft_formation.studies.zhang2025.report import write_report
     import warnings
-    runs, ros = {}, {}
+    runs, ros, timing = {}, {}, {}
     for variant, name in VARIANTS.items():
         path = study.directory / 'scenarios' / name
         if variant in study.cases[case]:
@@ -54,7 +54,8 @@ def _report(study, case, out, bags, options):
         runs[variant] = (scenario, simulate(scenario))
         if variant in bags:
             ros[variant] = scenario_trace_from_bag(bags[variant], scenario)
-    return write_report(runs, Path(out), ros, f'ft-formation reproduce {study.name}')
+            timing[variant] = agent_timing(bags[variant])
+    return write_report(runs, Path(out), ros, f'ft-formation reproduce {study.name}', timing)
 
 
 STUDY = Study(

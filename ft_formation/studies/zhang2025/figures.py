@@ -1,11 +1,12 @@
 """
 Figures of the zhang2025 report, one per group of the paper's figures.
 
-``tracking.png`` (Figs. 3-5: P_i against P_id per axis, the fixed law), ``erratum.png``
-(Z error, printed against fixed), ``a_hat.png`` (Fig. 7), ``disturbance.png`` (Fig. 8:
-K_1d x_hat_4 against d on z), ``inputs.png`` (Fig. 9: u_z against g a_i) and
-``ablations.png`` (Figs. 11-12: Z velocity and position errors without ESO, without
-RBFNN).
+``tracking.png`` (Figs. 3-5: P_i against P_id per axis, the fixed law),
+``velocities.png`` (Fig. 6: v_i against the leader's v_0 per axis), ``erratum.png`` (Z
+error, printed against fixed), ``a_hat.png`` (Fig. 7), ``disturbance.png`` (Fig. 8: d
+and K_1d x_hat_4 per axis), ``inputs.png`` (Fig. 9: u_z against g a_i), ``space.png``
+(Fig. 10: the leader's and the followers' paths in 3-D) and ``ablations.png`` (Figs.
+11-12: Z velocity and position errors without ESO, without RBFNN).
 
 References
 ----------
@@ -23,6 +24,9 @@ import numpy as np
 __all__ = ['draw_figures']
 
 POS = (0, 2, 4)
+VEL = (1, 3, 5)
+#: Seconds of start-up transient left out of the disturbance figure's scale.
+START_TRANSIENT = 3.0
 TRUE_A = (2.0, 1.25, 2.5)
 COLOURS = ('tab:blue', 'tab:orange', 'tab:green')
 
@@ -46,6 +50,61 @@ def _tracking(fig, scenario, trace):
     ax.set_xlabel('t (s)')
     fig.axes[0].legend(loc='best', fontsize=8)
     fig.axes[0].set_title('fixed law: P_i (solid) and P_id (dashed)')
+
+
+def _velocities(fig, scenario, trace):
+    leader = scenario.space.leader
+    for axis, name in enumerate('XYZ'):
+        ax = fig.add_subplot(3, 1, axis + 1)
+        c = VEL[axis]
+        ax.plot(trace.t, trace.x[leader][:, c], color='black', ls='--', lw=0.9,
+                label='leader v_0')
+        for k, a in enumerate(_followers(scenario, trace)):
+            ax.plot(trace.t, trace.x[a][:, c], color=COLOURS[k], label=f'follower {k + 1}')
+        ax.set_ylabel(f'v_{name.lower()} (m/s)')
+        ax.grid(alpha=0.3)
+    ax.set_xlabel('t (s)')
+    fig.axes[0].legend(loc='best', fontsize=8)
+    fig.axes[0].set_title("fixed law: follower velocities and the leader's")
+
+
+def _disturbance(fig, scenario, trace):
+    d = 0.1 * np.sin(trace.t)
+    rows = _followers(scenario, trace)
+    after = trace.t >= START_TRANSIENT
+    for axis, name in enumerate('xyz'):
+        ax = fig.add_subplot(3, 1, axis + 1)
+        ax.plot(trace.t, d, color='black', lw=1.2, label='d = 0.1 sin t')
+        for k, a in enumerate(rows):
+            ax.plot(trace.t, trace.f_hat[a][:, axis], color=COLOURS[k], lw=0.8,
+                    label=f'K_1d x_hat_4, follower {k + 1}')
+        if after.any():     # the start-up transient (tens of m/s^2) would hide the rest
+            shown = np.concatenate([d[after]] + [trace.f_hat[a][after, axis] for a in rows])
+            lo, hi = float(np.nanmin(shown)), float(np.nanmax(shown))
+            pad = 0.1 * max(hi - lo, 0.1)
+            ax.set_ylim(lo - pad, hi + pad)
+        ax.set_ylabel(f'{name} (m/s^2)')
+        ax.grid(alpha=0.3)
+    ax.set_xlabel('t (s)')
+    fig.axes[0].legend(loc='best', fontsize=7, ncol=2)
+    fig.axes[0].set_title('fixed law: disturbance d and its estimate K_1d x_hat_4 (scale of '
+                          f't >= {START_TRANSIENT:g} s)')
+
+
+def _space(fig, scenario, trace):
+    ax = fig.add_subplot(1, 1, 1, projection='3d')
+    leader = scenario.space.leader
+    px, py, pz = (trace.x[leader][:, c] for c in POS)
+    ax.plot(px, py, pz, color='black', ls='--', lw=1.0, label='leader P_0d')
+    for k, a in enumerate(_followers(scenario, trace)):
+        xs, ys, zs = (trace.x[a][:, c] for c in POS)
+        ax.plot(xs, ys, zs, color=COLOURS[k], lw=1.0, label=f'follower {k + 1}')
+        ax.scatter([xs[0]], [ys[0]], [zs[0]], color=COLOURS[k], marker='o', s=12)
+    ax.set_xlabel('X (m)')
+    ax.set_ylabel('Y (m)')
+    ax.set_zlabel('Z (m)')
+    ax.set_title('fixed law: paths in 3-D (dots: starts)')
+    ax.legend(loc='best', fontsize=8)
 
 
 def _per_follower(fig, runs, series, ylabel, title, targets=None):
@@ -76,7 +135,10 @@ def draw_figures(runs: dict, out: Path) -> list[str]:
     if 'fixed' in runs:
         save_figure(out / 'tracking.png', lambda fig: _tracking(fig, *runs['fixed']),
                     size=(10, 8))
-        drawn.append('tracking.png')
+        save_figure(out / 'velocities.png', lambda fig: _velocities(fig, *runs['fixed']),
+                    size=(10, 8))
+        save_figure(out / 'space.png', lambda fig: _space(fig, *runs['fixed']), size=(8, 7))
+        drawn += ['tracking.png', 'velocities.png', 'space.png']
     ez = lambda tr, a: tr.error[a][:, 4]  # noqa: E731
     chosen = _pick(runs, ('fixed', 'printed'))
     if chosen:
@@ -92,10 +154,8 @@ def draw_figures(runs: dict, out: Path) -> list[str]:
         drawn.append('a_hat.png')
     chosen = _pick(runs, ('fixed',))
     if chosen:
-        save_figure(out / 'disturbance.png', lambda fig: _per_follower(
-            fig, chosen, lambda tr, a: tr.f_hat[a][:, 2] - 0.1 * np.sin(tr.t),
-            'K_1d x_hat_4 - d (z)', 'disturbance estimate error on z (fixed law)'),
-            size=(10, 5))
+        save_figure(out / 'disturbance.png', lambda fig: _disturbance(fig, *runs['fixed']),
+                    size=(10, 8))
         save_figure(out / 'inputs.png', lambda fig: _per_follower(
             fig, chosen, lambda tr, a: tr.u_cmd[a][:, 2], 'u_z (m/s^2)',
             'u_z (lines: g a_i)', tuple(9.8 * a for a in TRUE_A)), size=(10, 5))

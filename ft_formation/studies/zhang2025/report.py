@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ['CLAIMS', 'FAULT_TIME', 'TRUE_A', 'recovery_band', 'recovery_time', 'rmse',
-           'variant_metrics', 'write_report']
+           'ros_parity', 'variant_metrics', 'write_report']
 
 #: Onset of the loss of effectiveness (s) and the true ``a_i = 1 / rho_i`` after it.
 FAULT_TIME = 10.0
@@ -236,27 +236,60 @@ def _claims(metrics: dict) -> list[str]:
     return lines
 
 
-def _ros_section(runs, ros) -> list[str]:
+def _timing_text(timing: dict | None) -> str:
+    """Return 'kept' / 'fell behind' with the late fraction (``report.bag.agent_timing``)."""
+    if not timing or timing.get('fell_behind') is None:
+        return 'no timing recorded'
+    verdict = 'fell behind' if timing['fell_behind'] else 'kept'
+    return (f"{verdict} ({timing['late_fraction']:.1%} of ticks late, worst "
+            f"{timing['worst_lateness_s'] * 1e3:.1f} ms)")
+
+
+def ros_parity(scenario, ros, offline) -> tuple[list, list, bool]:
+    """
+    Return the followers' RMS of ``|P_i - P_id|`` on (10, end], ROS and offline, and parity.
+
+    Parity: every follower within the rule of ``report/parity.py``.
+    """
+    from ft_formation.report.parity import per_agent_rms, within_rule
+    rows = [a for a in range(offline.n_agents) if a != scenario.space.leader]
+    window = offline.t > FAULT_TIME
+    ours = per_agent_rms(ros.error[rows][:, :, list(POS)], window)
+    theirs = per_agent_rms(offline.error[rows][:, :, list(POS)], window)
+    return ours.tolist(), theirs.tolist(), within_rule(ours, theirs)
+
+
+def _ros_section(runs, ros, timing) -> list[str]:
     if not ros:
         return ['## Over ROS', '', 'Not run (`ft-formation reproduce zhang2025 --ros` runs '
                 'the variants fixed, printed and distributed_fixed_received, one node per '
                 "agent, at the scenarios' 200 Hz).", '']
+    from ft_formation.report.bag import LATE_SHARE_LIMIT
+    from ft_formation.report.parity import RELATIVE, TOLERANCE
     lines = ['## Over ROS: parity with the offline engine', '',
-             '| variant | follower | max abs(P_ros - P_offline) (m) | RMSE (10, 40] ROS (m) | '
-             'offline (m) |', '|---|---|---|---|---|']
+             'Each variant run through `scripts/run_formation.sh`, one node per agent at 200 '
+             "Hz (real time: the agents' own tick timing on `/diagnostics`, kept when at "
+             f"most {LATE_SHARE_LIMIT:.0%} of ticks ran late). Parity: each follower's RMS of "
+             'abs(P_i - P_id) '
+             f'on (10, end] over ROS within {RELATIVE:.0%} + {TOLERANCE:g} m of the offline '
+             'one (`report/parity.py`).', '',
+             '| variant | real time | RMS (10, end] per follower, ROS / offline (m) | '
+             'parity | max abs(P_ros - P_offline) per follower (m) |', '|---|---|---|---|---|']
     for variant, trace in ros.items():
         scenario, offline = runs[variant]
-        mine = variant_metrics(scenario, trace)
-        theirs = variant_metrics(scenario, offline)
-        for k, (a, b) in enumerate(zip(mine, theirs)):
-            row = trace.agent_ids.index(a['agent'])
-            gap = np.nanmax(np.abs(trace.x[row][:, POS] - offline.x[row][:, POS]))
-            lines.append(f"| {variant} | {k + 1} | {gap:.3g} | {_fmt(a['rmse_post'])} | "
-                         f"{_fmt(b['rmse_post'])} |")
+        ours, theirs, same = ros_parity(scenario, trace, offline)
+        rows = [a for a in range(offline.n_agents) if a != scenario.space.leader]
+        gaps = [float(np.nanmax(np.abs(trace.x[a][:, POS] - offline.x[a][:, POS])))
+                for a in rows]
+        lines.append(f'| {variant} | {_timing_text((timing or {}).get(variant))} | '
+                     + ', '.join(f'{a:.3f} / {b:.3f}' for a, b in zip(ours, theirs))
+                     + f" | {'yes' if same else 'no'} | "
+                     + ', '.join(f'{g:.3g}' for g in gaps) + ' |')
     return lines + ['']
 
 
-def write_report(runs: dict, out_dir, ros: dict, command: str) -> Path:
+def write_report(runs: dict, out_dir, ros: dict, command: str,
+                 timing: dict | None = None) -> Path:
     """
     Write ``report.md`` for the variants ``runs`` (``variant -> (scenario, trace)``).
 
@@ -270,6 +303,8 @@ def write_report(runs: dict, out_dir, ros: dict, command: str) -> Path:
         ``variant -> Trace`` of the ROS runs given (may be empty).
     command : str
         The command that reproduces the report.
+    timing : dict, optional
+        ``variant -> report.bag.agent_timing`` of the ROS runs.
 
     """
     out = Path(out_dir)
@@ -306,7 +341,7 @@ def write_report(runs: dict, out_dir, ros: dict, command: str) -> Path:
     lines += (_coupling_section(metrics) + _received_section(runs, metrics)
               + _gain_section(runs)
               + _claims(metrics))
-    lines += _ros_section(runs, ros)
+    lines += _ros_section(runs, ros, timing)
     from ft_formation.studies.zhang2025.figures import draw_figures
     figures = draw_figures(runs, out)
     lines += ['## Figures', ''] + [f'![{name}]({name})' for name in figures] + ['']
