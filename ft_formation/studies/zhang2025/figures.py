@@ -35,37 +35,32 @@ def _followers(scenario, trace):
     return [a for a in range(trace.n_agents) if a != scenario.space.leader]
 
 
-def _tracking(fig, scenario, trace):
-    rows = _followers(scenario, trace)
-    leader = scenario.space.leader
+def _per_axis(fig, scenario, trace, entries, unit, title, desired):
+    """One panel per axis: each follower's state entry (solid) and ``desired`` (dashed)."""
     for axis, name in enumerate('XYZ'):
         ax = fig.add_subplot(3, 1, axis + 1)
-        c = POS[axis]
-        for k, a in enumerate(rows):
-            desired = trace.x[leader][:, c] + trace.h[a][:, c]
+        c = entries[axis]
+        for k, a in enumerate(_followers(scenario, trace)):
             ax.plot(trace.t, trace.x[a][:, c], color=COLOURS[k], label=f'follower {k + 1}')
-            ax.plot(trace.t, desired, color=COLOURS[k], ls='--', lw=0.8)
-        ax.set_ylabel(f'{name} (m)')
+            ax.plot(trace.t, desired(a, c), color=COLOURS[k], ls='--', lw=0.8)
+        ax.set_ylabel(unit.format(name))
         ax.grid(alpha=0.3)
     ax.set_xlabel('t (s)')
     fig.axes[0].legend(loc='best', fontsize=8)
-    fig.axes[0].set_title('fixed law: P_i (solid) and P_id (dashed)')
+    fig.axes[0].set_title(title)
+
+
+def _tracking(fig, scenario, trace):
+    leader = scenario.space.leader
+    _per_axis(fig, scenario, trace, POS, '{} (m)', 'fixed law: P_i (solid) and P_id (dashed)',
+              lambda a, c: trace.x[leader][:, c] + trace.h[a][:, c])
 
 
 def _velocities(fig, scenario, trace):
     leader = scenario.space.leader
-    for axis, name in enumerate('XYZ'):
-        ax = fig.add_subplot(3, 1, axis + 1)
-        c = VEL[axis]
-        ax.plot(trace.t, trace.x[leader][:, c], color='black', ls='--', lw=0.9,
-                label='leader v_0')
-        for k, a in enumerate(_followers(scenario, trace)):
-            ax.plot(trace.t, trace.x[a][:, c], color=COLOURS[k], label=f'follower {k + 1}')
-        ax.set_ylabel(f'v_{name.lower()} (m/s)')
-        ax.grid(alpha=0.3)
-    ax.set_xlabel('t (s)')
-    fig.axes[0].legend(loc='best', fontsize=8)
-    fig.axes[0].set_title("fixed law: follower velocities and the leader's")
+    _per_axis(fig, scenario, trace, VEL, 'v_{} (m/s)',
+              "fixed law: follower velocities (solid) and the leader's (dashed)",
+              lambda a, c: trace.x[leader][:, c])
 
 
 def _disturbance(fig, scenario, trace):
