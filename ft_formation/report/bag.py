@@ -176,6 +176,15 @@ def agent_timing(bag_dir) -> dict:
     }
 
 
+def timing_verdict(timing: dict | None) -> str:
+    """Return a report's words for :func:`agent_timing`: kept or fell behind, with figures."""
+    if not timing or timing.get('fell_behind') is None:
+        return 'no timing recorded'
+    verdict = 'fell behind' if timing['fell_behind'] else 'kept'
+    return (f"{verdict} ({timing['late_fraction']:.1%} of ticks late, worst "
+            f"{timing['worst_lateness_s'] * 1e3:.1f} ms)")
+
+
 def exchange_lag(diagnostics: dict) -> dict:
     """
     Return the lag of the neighbour exchange, from the agents' last ``/diagnostics`` status.

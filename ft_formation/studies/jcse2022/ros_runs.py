@@ -40,13 +40,8 @@ def escape_time(trace) -> float | None:
 
 
 def _timing(bag) -> str:
-    from ft_formation.report.bag import agent_timing
-    timing = agent_timing(bag)
-    if timing['fell_behind'] is None:
-        return 'no timing recorded'
-    verdict = 'fell behind' if timing['fell_behind'] else 'kept'
-    return (f"{verdict} ({timing['late_fraction']:.1%} of ticks late, worst "
-            f"{timing['worst_lateness_s']:.3f} s)")
+    from ft_formation.report.bag import agent_timing, timing_verdict
+    return timing_verdict(agent_timing(bag))
 
 
 def _fmt(values) -> str:

@@ -38,7 +38,7 @@ def _report(study, case, out, bags, options):
     """Run the case's variants offline (and read their ROS bags) and write the report."""
     from ft_formation.core.engine import with_duration
     from ft_formation.core.scenario import load_scenario
-    from ft_formation.report.bag import scenario_trace_from_bag
+    from ft_formation.report.bag import agent_timing, scenario_trace_from_bag
     from ft_formation.studies.li2025.report import write_report
     variants = {}
     for variant in study.cases[case]:
@@ -46,9 +46,10 @@ def _report(study, case, out, bags, options):
         variants[variant] = with_duration(scenario, options.duration)
     ros = {variant: scenario_trace_from_bag(bag, variants[variant])
            for variant, bag in (bags or {}).items()}
+    timing = {variant: agent_timing(bag) for variant, bag in (bags or {}).items()}
     return write_report(case, variants, Path(out),
                         f'ft-formation reproduce {study.name} --case {case}', bags=ros,
-                        progress=options.progress)
+                        progress=options.progress, timing=timing)
 
 
 STUDY = Study(

@@ -37,6 +37,7 @@ from ft_formation.core.controllers.lqr_consensus import (
     equivalent_input_weight, printed_input_weight)
 from ft_formation.core.engine import simulate
 from ft_formation.report.plot import save_figure
+from ft_formation.studies.li2025.claims import claim_rows, FACTOR, outages
 import numpy as np
 from scipy.signal import find_peaks
 
@@ -264,8 +265,49 @@ def _fmt(value, spec='.3g') -> str:
     return format(value, spec)
 
 
+def _outage_lines(case: str, scenario) -> list[str]:
+    """Say which actuators are lost, and what that means with the literal C = I."""
+    lost = outages(scenario)
+    if not lost:
+        return []
+    where = ', '.join(f'agent {a} channel {c} from {t:g} s' for a, c, t in lost)
+    if case.startswith('redundant'):
+        return [f'Actuators lost (rho = 1): {where}. With two actuators per axis the other '
+                'bank takes the axis (the allocation moves the effort; `actuators.png`).', '']
+    return [f'Actuators lost (rho = 1): {where}. With the literal C = I (one actuator per '
+            'axis) a lost actuator leaves its axis with no input at all: no scheme and no '
+            'allocation can steer it, so those followers drift and the raw errors above grow '
+            'without bound (they are the drift, not a control result). The redundant cases '
+            'are where the schemes can differ.', '']
+
+
+def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
+    """Return the lines comparing the ROS runs with the offline ones (timing, parity)."""
+    from ft_formation.report.bag import timing_verdict
+    from ft_formation.report.parity import per_agent_rms, RELATIVE, TOLERANCE, within_rule
+    lines = ['## ROS against offline', '',
+             "Real time from the agents' tick timing; parity: each follower's RMS of its "
+             f'position error after {ONSET:g} s within {RELATIVE:.0%} + {TOLERANCE:g} of the '
+             'offline one (`report/parity.py`).', '',
+             '| variant | real time | parity | worst follower RMS, ROS / offline (m) | '
+             'max abs of x_ros - x_offline |', '|---|---|---|---|---|']
+    for variant, ros in bags.items():
+        scenario, off = traces[variant]
+        after = np.asarray(off.t) >= ONSET
+        pos = [np.nan_to_num(np.stack([errors(scenario, tr)[c] for c in ('x', 'y', 'z')],
+                                      axis=-1)) for tr in (ros, off)]
+        rows = [a for a in range(scenario.n_agents) if a != scenario.space.leader]
+        ours, theirs = (per_agent_rms(p[rows], after) for p in pos)
+        worst = int(np.argmax(theirs))
+        diff = np.nanmax(np.abs(np.asarray(ros.x) - np.asarray(off.x)))
+        lines.append(f'| {variant} | {timing_verdict(timing.get(variant))} | '
+                     f"{'yes' if within_rule(ours, theirs) else 'no'} | "
+                     f'{ours[worst]:.3g} / {theirs[worst]:.3g} | {diff:.3g} |')
+    return lines + ['']
+
+
 def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
-                 progress=print) -> Path:
+                 progress=print, timing: dict | None = None) -> Path:
     """
     Run a case's variants and write ``out/report.md`` with its figures.
 
@@ -283,6 +325,8 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
         ``{variant: trace from a ROS bag}`` to compare with the offline runs.
     progress : callable
         Line printer.
+    timing : dict, optional
+        ``{variant: report.bag.agent_timing}`` of the ROS runs.
 
     """
     out.mkdir(parents=True, exist_ok=True)
@@ -327,7 +371,13 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
                        ('not_solved', 'OSQP solves not "solved"')):
         lines.append(f'| {label} | - | - | ' + ' | '.join(
             _fmt(numbers[v][key]) for v in variants) + ' |')
-    lines += ['', '## Errata, computed', ''] + errata_rows() + ['']
+    lines += ['', '## Verdicts', '', 'Each claim judged on our runs by the rules of '
+              '`ft_formation/studies/li2025/claims.py` (ordering: (a) better than (b); '
+              f'magnitude: within a factor {FACTOR:g} of the stated value, same sign).', '']
+    lines += claim_rows(numbers, PAPER_PEAKS[paper_case], PAPER_COUNTS, NO_FTC_VX_PEAK,
+                        paper_case == 'scenario1' and 'traditional' in numbers) + ['']
+    lines += _outage_lines(case, next(iter(variants.values())))
+    lines += ['## Errata, computed', ''] + errata_rows() + ['']
     lines += ['## Figures', '', f'![errors]({_figure_errors(None, traces, out)})', '']
     first = next(iter(variants))
     lines += [f'![space]({_figure_space(*traces[first], out)})', '']
@@ -335,13 +385,7 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
     if fig:
         lines += [f'![actuators]({fig})', '']
     if bags:
-        lines += ['## ROS against offline', '', '| variant | max abs of x_ros - x_offline |',
-                  '|---|---|']
-        for variant, ros in bags.items():
-            off = traces[variant][1]
-            diff = np.nanmax(np.abs(np.asarray(ros.x) - np.asarray(off.x)))
-            lines.append(f'| {variant} | {diff:.3g} |')
-        lines.append('')
+        lines += _ros_lines(traces, bags, timing or {})
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return path

@@ -236,15 +236,6 @@ def _claims(metrics: dict) -> list[str]:
     return lines
 
 
-def _timing_text(timing: dict | None) -> str:
-    """Return 'kept' / 'fell behind' with the late fraction (``report.bag.agent_timing``)."""
-    if not timing or timing.get('fell_behind') is None:
-        return 'no timing recorded'
-    verdict = 'fell behind' if timing['fell_behind'] else 'kept'
-    return (f"{verdict} ({timing['late_fraction']:.1%} of ticks late, worst "
-            f"{timing['worst_lateness_s'] * 1e3:.1f} ms)")
-
-
 def ros_parity(scenario, ros, offline) -> tuple[list, list, bool]:
     """
     Return the followers' RMS of ``|P_i - P_id|`` on (10, end], ROS and offline, and parity.
@@ -264,7 +255,7 @@ def _ros_section(runs, ros, timing) -> list[str]:
         return ['## Over ROS', '', 'Not run (`ft-formation reproduce zhang2025 --ros` runs '
                 'the variants fixed, printed and distributed_fixed_received, one node per '
                 "agent, at the scenarios' 200 Hz).", '']
-    from ft_formation.report.bag import LATE_SHARE_LIMIT
+    from ft_formation.report.bag import LATE_SHARE_LIMIT, timing_verdict
     from ft_formation.report.parity import RELATIVE, TOLERANCE
     lines = ['## Over ROS: parity with the offline engine', '',
              'Each variant run through `scripts/run_formation.sh`, one node per agent at 200 '
@@ -281,7 +272,7 @@ def _ros_section(runs, ros, timing) -> list[str]:
         rows = [a for a in range(offline.n_agents) if a != scenario.space.leader]
         gaps = [float(np.nanmax(np.abs(trace.x[a][:, POS] - offline.x[a][:, POS])))
                 for a in rows]
-        lines.append(f'| {variant} | {_timing_text((timing or {}).get(variant))} | '
+        lines.append(f'| {variant} | {timing_verdict((timing or {}).get(variant))} | '
                      + ', '.join(f'{a:.3f} / {b:.3f}' for a, b in zip(ours, theirs))
                      + f" | {'yes' if same else 'no'} | "
                      + ', '.join(f'{g:.3g}' for g in gaps) + ' |')

@@ -1,0 +1,107 @@
+"""
+The li2025 claims and their verdicts (``studies/li2025/claims.py``), and the report parts.
+
+Checks and failing cases:
+
+* the magnitude rule holds within a factor 2 and fails at 3, or with the other sign;
+* an ordering holds only beyond the margin: equal peaks (12.3 vs 12.3) are no ordering;
+* the actuators lost in scenario 1 are read from its failure entries (a scenario without
+  faults has none);
+* a short report of the redundant case has its verdict table and names the lost
+  actuators; its ROS section gives parity "yes" for the offline run itself and "no" for
+  a run with one follower 20 m off (the rule is relative: these raw errors are about
+  60 m, so 5 m off, 7 %, still passes it).
+"""
+
+import dataclasses
+import warnings
+
+from ft_formation.core.engine import simulate, with_duration
+from ft_formation.core.scenario import load_scenario
+from ft_formation.studies import find
+from ft_formation.studies.li2025.claims import claim_rows, outages, reproduced
+from ft_formation.studies.li2025.report import _ros_lines, write_report
+import numpy as np
+import pytest
+
+
+def _load(case, variant):
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        return load_scenario(find('li2025').scenario(case, variant))
+
+
+def test_magnitude_rule():
+    assert reproduced(5.9, 3.0) and reproduced(-1.0, -2.0)
+    assert not reproduced(9.1, 3.0) and not reproduced(2.0, -2.0) and not reproduced(1.4, 3.0)
+    assert reproduced(None, 3.0) is None and reproduced(float('nan'), 3.0) is None
+
+
+def _numbers(peak_a, peak_b, count_a=1, count_b=4, dev_a=1.0, dev_b=2.0):
+    def one(peak, count, dev):
+        comps = ('x', 'y', 'vx', 'vy')
+        return {'peak': dict.fromkeys(comps, peak), 'count': dict.fromkeys(comps, count),
+                'deviation': dict.fromkeys(comps, dev)}
+    return {'proposed': one(peak_a, count_a, dev_a), 'traditional': one(peak_b, count_b, dev_b),
+            'no_ftc': one(-14.0, 1, 3.0)}
+
+
+PEAKS = {'x': (3.0, 8.0), 'y': (-2.0, 5.0), 'vx': (2.0, 5.0), 'vy': (1.5, 4.0)}
+COUNTS = {'x': (1, 4), 'y': (1, 3), 'vx': (1, 4), 'vy': (1, 3)}
+
+
+def _verdict(rows, claim):
+    row = next(r for r in rows if r.startswith(f'| {claim}'))
+    return row.rsplit('|', 2)[1].strip()
+
+
+def test_ordering_needs_more_than_rounding():
+    rows = claim_rows(_numbers(3.0, 8.0), PEAKS, COUNTS, 15.0, True)
+    assert _verdict(rows, '(a) peaks lower than (b) in e_x') == 'holds'
+    assert _verdict(rows, '(a) fluctuates less than (b) in e_x') == 'holds'
+    assert _verdict(rows, 'faults disturb (a) less than (b)') == 'holds'
+    assert _verdict(rows, 'without FTC the X-velocity error reaches') == 'holds'
+    rows = claim_rows(_numbers(12.3, 12.3, 1, 1, 2.0, 2.0), PEAKS, COUNTS, 15.0, True)
+    assert _verdict(rows, '(a) peaks lower than (b) in e_x') == 'fails'
+    assert _verdict(rows, '(a) fluctuates less than (b) in e_x') == 'fails'
+    assert _verdict(rows, 'faults disturb (a) less than (b)') == 'fails'
+    assert _verdict(rows, 'peak e_x of (a) is 3') == 'fails'
+    # scenario 2: the stated values of (a) only
+    rows = claim_rows({'proposed': _numbers(-1.0, 0)['proposed']}, PEAKS, COUNTS, 15.0, False)
+    assert not any('(b)' in r for r in rows[2:])
+
+
+def test_outages_are_read_from_the_failure_entries():
+    lost = outages(_load('scenario1', 'proposed'))
+    assert lost == [(4, 3, 5.0), (7, 2, 5.0), (8, 3, 5.0), (10, 2, 5.0)]
+    assert outages(dataclasses.replace(_load('scenario1', 'proposed'), faults=[])) == []
+
+
+@pytest.fixture(scope='module')
+def short_case(tmp_path_factory):
+    variants = {v: with_duration(_load('redundant1', v), 7.0)
+                for v in ('proposed', 'traditional', 'no_ftc')}
+    out = tmp_path_factory.mktemp('li2025_redundant1')
+    text = write_report('redundant1', variants, out, 'ft-formation reproduce li2025',
+                        progress=lambda line: None).read_text()
+    return variants, text
+
+
+def test_short_report_has_verdicts_and_the_lost_actuators(short_case):
+    _, text = short_case
+    assert '## Verdicts' in text and '| faults disturb (a) less than (b) |' in text
+    assert 'agent 4 channel 3 from 5 s' in text and 'the other bank takes the axis' in text
+
+
+def test_ros_lines_apply_the_parity_rule(short_case):
+    variants, _ = short_case
+    scenario = variants['proposed']
+    off = simulate(scenario)
+    moved = dataclasses.replace(off, x=off.x.copy())
+    moved.x[3][np.asarray(off.t) > 5.0, 0] += 20.0
+    timing = {'proposed': {'fell_behind': False, 'late_fraction': 0.0,
+                           'worst_lateness_s': 0.002}}
+    same = _ros_lines({'proposed': (scenario, off)}, {'proposed': off}, timing)
+    other = _ros_lines({'proposed': (scenario, off)}, {'proposed': moved}, {})
+    assert '| proposed | kept (0.0% of ticks late, worst 2.0 ms) | yes |' in '\n'.join(same)
+    assert '| proposed | no timing recorded | no |' in '\n'.join(other)
