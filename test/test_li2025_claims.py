@@ -84,17 +84,20 @@ def short_case(tmp_path_factory):
     out = tmp_path_factory.mktemp('li2025_redundant1')
     text = write_report('redundant1', variants, out, 'ft-formation reproduce li2025',
                         progress=lambda line: None).read_text()
-    return variants, text
+    return variants, text, out
 
 
 def test_short_report_has_verdicts_and_the_lost_actuators(short_case):
-    _, text = short_case
+    _, text, out = short_case
+    for name in ('states.png', 'errors.png', 'space.png', 'actuators.png'):
+        assert (out / name).stat().st_size > 1000 and f'({name})' in text
+    assert "| realised cost, each scheme's own J" in text
     assert '## Verdicts' in text and '| faults disturb (a) less than (b) |' in text
     assert 'agent 4 channel 3 from 5 s' in text and 'the other bank takes the axis' in text
 
 
 def test_ros_lines_apply_the_parity_rule(short_case):
-    variants, _ = short_case
+    variants, _, _ = short_case
     scenario = variants['proposed']
     off = simulate(scenario)
     moved = dataclasses.replace(off, x=off.x.copy())
@@ -105,3 +108,28 @@ def test_ros_lines_apply_the_parity_rule(short_case):
     other = _ros_lines({'proposed': (scenario, off)}, {'proposed': moved}, {})
     assert '| proposed | kept (0.0% of ticks late, worst 2.0 ms) | yes |' in '\n'.join(same)
     assert '| proposed | no timing recorded | no |' in '\n'.join(other)
+
+
+def test_realised_cost_is_each_schemes_own_objective():
+    """
+    A UAV 1 m off in x, both x actuators at 1 (v_x = C u = 2): J = (50 + 40 * 4) T.
+
+    Failing case: the actuator command read as the virtual input (no C) gives (50 + 40 *
+    2) T instead.
+    """
+    from ft_formation.studies.li2025.report import realised_cost
+    scenario = with_duration(_load('redundant1', 'proposed'), 1.0)
+    trace = simulate(scenario)
+    space = list(scenario.space.components)
+    uav = next(a for a in range(scenario.n_agents)
+               if scenario.agent_type(a).name == 'uav' and a != scenario.space.leader)
+    error = np.zeros_like(np.asarray(trace.error))
+    error[uav, :, space.index('x')] = 1.0
+    u = np.zeros_like(np.asarray(trace.u_cmd))
+    u[uav, :, [0, 3]] = 1.0
+    fake = dataclasses.replace(trace, u_cmd=u)
+    # error is derived from the states; give this trace the chosen one instead
+    fake.__class__ = type('Fixed', (type(trace),), {'error': property(lambda self: error)})
+    T = len(trace.t) * trace.dt
+    assert realised_cost(scenario, fake) == pytest.approx((50.0 + 40.0 * 4.0) * T)
+    assert abs(realised_cost(scenario, fake) - (50.0 + 40.0 * 2.0) * T) > 1.0

@@ -19,7 +19,9 @@ Rules (ours; the paper states none):
   team's slow nominal transient, not the faults, dominates the raw errors of this
   reading, so the raw peaks cannot tell the schemes apart);
 * settling: the first time after which the team's position error stays below 1 m;
-* IAE: ``int sum_i |e_i,pos| dt``; effort: ``int sum_i |u_cmd,i|^2 dt``.
+* IAE: ``int sum_i |e_i,pos| dt``; effort: ``int sum_i |u_cmd,i|^2 dt``;
+* realised cost: each scheme's own objective of Eqs. (21)-(22) on the run
+  (:func:`realised_cost`).
 
 References
 ----------
@@ -101,6 +103,7 @@ def metrics_of(scenario, trace) -> dict:
     out['iae'] = float(np.nansum(pos) * trace.dt)
     u = np.nan_to_num(np.asarray(trace.u_cmd, dtype=float))
     out['effort'] = float(np.sum(u[1:] ** 2) * trace.dt)
+    out['cost'] = realised_cost(scenario, trace)
     slack = trace.extra.get('alloc.slack')
     stage = trace.extra.get('alloc.stage')
     out['slack_max'] = float(np.nanmax(slack)) if slack is not None else None
@@ -110,6 +113,39 @@ def metrics_of(scenario, trace) -> dict:
     out['not_solved'] = (int(np.sum(np.isfinite(status) & (status != 1.0)))
                          if status is not None else None)
     return out
+
+
+def realised_cost(scenario, trace) -> float:
+    """
+    Return ``sum_i int (e_i^T Q_i e_i + v_i^T R_i v_i) dt`` over the followers (Eqs. (21)-(22)).
+
+    Each scheme's own objective as run: ``Q_i``, ``R_i`` of the agent's type, ``e_i`` its
+    error against the leader on its own components (the UUV's ``z``/``vz`` gap counted
+    as 0, as in :func:`errors`), ``v_i = C u_i`` with the type's ``input_map`` (the
+    allocated schemes' virtual input) or ``u_i`` itself (the traditional scheme, whose
+    ``R`` is then Sec. 4's ``R_u``). Rectangle rule at the control period.
+    """
+    space = list(scenario.space.components)
+    errs = np.asarray(trace.error, dtype=float)
+    u_all = np.asarray(trace.u_cmd, dtype=float)
+    total = 0.0
+    for a in range(scenario.n_agents):
+        if a == scenario.space.leader:
+            continue
+        kind = scenario.agent_type(a)
+        sec = scenario.raw['agents']['types'][kind.name]['controller']
+        cols = [space.index(c) for c in kind.components]
+        e = np.nan_to_num(errs[a][:, cols])
+        if kind.model.state_bounds:
+            e[:, [kind.components.index(c) for c in ('z', 'vz')]] = 0.0
+        n = e.shape[1]
+        u = np.nan_to_num(u_all[a][:, :kind.model.q])
+        v = u @ np.asarray(sec['input_map'], float).T if 'input_map' in sec else u
+        Q, R = (np.asarray(sec[w], float) if isinstance(sec[w], list)
+                else float(sec[w]) * np.eye(size) for w, size in (('Q', n), ('R', v.shape[1])))
+        total += float(np.sum(np.einsum('ki,ij,kj->k', e, Q, e)
+                              + np.einsum('ki,ij,kj->k', v, R, v)) * trace.dt)
+    return total
 
 
 def deviation(scenario, trace, reference) -> dict:
@@ -202,25 +238,48 @@ def _figure_actuators(scenario, trace, out: Path) -> str | None:
     return path.name
 
 
-def _figure_errors(scenario, traces: dict, out: Path) -> str:
-    """Position and velocity errors of every variant (Figs. 10-15, 18, 19 in one)."""
+_AXES = ('x', 'y', 'z', 'vx', 'vy', 'vz')
+
+
+def _figure_grid(traces: dict, out: Path, name: str, series, title) -> str:
+    """One row per variant, one column per component: ``series(scenario, trace, comp)``."""
     names = list(traces)
 
     def draw(fig):
-        axes = fig.subplots(len(names), 4, sharex=True, squeeze=False)
+        axes = fig.subplots(len(names), len(_AXES), sharex=True, squeeze=False)
         for row, variant in enumerate(names):
             sc, trace = traces[variant]
-            errs = errors(sc, trace)
-            for col, comp in enumerate(('x', 'y', 'vx', 'vy')):
+            for col, comp in enumerate(_AXES):
                 ax = axes[row][col]
-                ax.plot(trace.t, errs[comp][1:].T, lw=0.8)
+                for values, style in series(sc, trace, comp):
+                    ax.plot(trace.t, values, **{'lw': 0.8, **style})
                 ax.axvline(ONSET, color='k', ls=':', lw=0.8)
-                ax.set_title(f'{variant}: e_{comp}', fontsize=9)
+                ax.set_title(title(variant, comp), fontsize=9)
         fig.supxlabel('t (s)')
 
-    path = out / 'errors.png'
-    save_figure(path, draw, size=(14, 3 * len(names)))
+    path = out / name
+    save_figure(path, draw, size=(18, 3 * len(names)))
     return path.name
+
+
+def _figure_errors(traces: dict, out: Path) -> str:
+    """Position and velocity errors of every variant (Figs. 10-15, 18, 19 in one)."""
+    def series(sc, trace, comp):
+        return [(errors(sc, trace)[comp][1:].T, {})]
+    return _figure_grid(traces, out, 'errors.png', series,
+                        lambda variant, comp: f'{variant}: e_{comp}')
+
+
+def _figure_states(traces: dict, out: Path) -> str:
+    """Every agent's states and the leader's (dashed) per variant (Figs. 4-9)."""
+    def series(sc, trace, comp):
+        c = list(sc.space.components).index(comp)
+        x = np.asarray(trace.formation_x)[:, :, c]
+        lead = sc.space.leader
+        rows = [(x[a], {}) for a in range(sc.n_agents) if a != lead]
+        return rows + [(x[lead], {'color': 'k', 'ls': '--', 'lw': 1.2})]
+    return _figure_grid(traces, out, 'states.png', series,
+                        lambda variant, comp: f'{variant}: {comp} (leader dashed)')
 
 
 def _figure_space(scenario, trace, out: Path) -> str:
@@ -366,6 +425,7 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
                        ('final_pos', 'team position error at the end, m'),
                        ('iae', 'IAE of the position error, m s'),
                        ('effort', 'control effort, integral of the squared command'),
+                       ('cost', "realised cost, each scheme's own J (Eqs. (21)-(22))"),
                        ('slack_share', 'share of ticks with the least-squares slack'),
                        ('slack_max', 'largest slack, norm of C u - v'),
                        ('not_solved', 'OSQP solves not "solved"')):
@@ -378,7 +438,8 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
                         paper_case == 'scenario1' and 'traditional' in numbers) + ['']
     lines += _outage_lines(case, next(iter(variants.values())))
     lines += ['## Errata, computed', ''] + errata_rows() + ['']
-    lines += ['## Figures', '', f'![errors]({_figure_errors(None, traces, out)})', '']
+    lines += ['## Figures', '', f'![states]({_figure_states(traces, out)})', '',
+              f'![errors]({_figure_errors(traces, out)})', '']
     first = next(iter(variants))
     lines += [f'![space]({_figure_space(*traces[first], out)})', '']
     fig = _figure_actuators(*traces[first], out)
