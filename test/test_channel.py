@@ -431,3 +431,31 @@ def test_an_idle_link_keeps_carrying_samples():
     assert link.stats.delays == [pytest.approx(0.2)]
     s = link.stats
     assert s.sent == s.dropped + s.delivered + s.discarded + link.pending
+
+
+def test_a_link_draws_its_uniforms_only_for_a_model_that_reads_them(monkeypatch):
+    """
+    Ideal or deterministic links skip the per-sample hash and deliver the same samples.
+
+    Failing case: a Bernoulli link must draw (its decisions are the uniforms).
+    """
+    calls = []
+    real = channel.counter_uniforms
+    monkeypatch.setattr(channel, 'counter_uniforms',
+                        lambda key, n=2: calls.append(key) or real(key, n))
+
+    def run(link):
+        got = []
+        for k in range(50):
+            link.offer(0.02 * k, k, np.array([float(k)]))
+            sample = link.latest(0.02 * k + 0.05)
+            got.append(None if sample is None else sample.seq)
+        return got
+    ideal = run(Link(0, 1, ConstantDelay(0.04), NoLoss(), seed=3))
+    assert calls == []
+    forced = Link(0, 1, ConstantDelay(0.04), NoLoss(), seed=3)
+    forced._draws = True                     # as before: draw for every sample
+    assert run(forced) == ideal and len(calls) == 50
+    calls.clear()
+    run(Link(0, 1, NoDelay(), BernoulliLoss(0.3), seed=3))
+    assert len(calls) == 50

@@ -52,6 +52,8 @@ MAX_PENDING = 10000
 KEPT_DELAYS = 10000
 
 _TWO_M53 = 1.0 / 9007199254740992.0
+#: What a link passes to models that read no uniform (``draws = False``).
+_NO_DRAW = (0.0, 0.0)
 
 
 def counter_uniforms(key, n: int = 2) -> list[float]:
@@ -117,6 +119,7 @@ class NoDelay:
     """Deliver at the stamp (zero artificial delay)."""
 
     max_delay = 0.0
+    draws = False           # reads no uniform: the link need not draw one
 
     def delay(self, stamp: float, u: float) -> float:
         """Return 0."""
@@ -144,6 +147,7 @@ class ConstantDelay:
         if self.tau < 0.0:
             raise ValueError(f'tau must be >= 0, got {tau!r}')
         self.max_delay = self.tau
+        self.draws = False
 
     def delay(self, stamp: float, u: float) -> float:
         """Return ``tau``."""
@@ -182,6 +186,7 @@ class FunctionDelay:
         if self.tau_max < 0.0:
             raise ValueError(f'tau_max must be >= 0, got {tau_max!r}')
         self.max_delay = self.tau_max
+        self.draws = False
 
     def delay(self, stamp: float, u: float) -> float:
         """
@@ -238,6 +243,7 @@ class NoLoss:
 
     stateful = False
     mean_loss = 0.0
+    draws = False
 
     def lost(self, u: float) -> bool:
         """Return False."""
@@ -494,6 +500,11 @@ class Link:
         if hasattr(self.loss, 'reset'):
             self.loss.reset()
         self._stateful = bool(getattr(self.loss, 'stateful', False))
+        # The per-sample uniforms (a SeedSequence hash, ~10 us) only where a model reads
+        # them; a model that does not say ('draws') is given them. The numbers a link
+        # draws depend on the key alone, so skipping them changes no other decision.
+        self._draws = bool(getattr(self.loss, 'draws', True)
+                           or getattr(self.delay, 'draws', True))
         if max_age is not None:
             max_age = _finite('max_age', max_age)
             if max_age <= 0.0:
@@ -587,7 +598,7 @@ class Link:
         stamp = _finite('stamp', stamp)
         seq = _index('seq', seq)
         self.stats.sent += 1
-        u_loss, u_delay = self._uniforms(seq)
+        u_loss, u_delay = self._uniforms(seq) if self._draws else _NO_DRAW
         if self._lost(seq, u_loss):
             self.stats.dropped += 1
             return False
