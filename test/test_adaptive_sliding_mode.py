@@ -235,3 +235,46 @@ def test_agent_core_tells_the_law_who_sent_each_sample():
     assert all(stamp == pytest.approx(sc.dt) for _, stamp in seen[2])
     a_ij, own, theirs = NeighbourSample(0.5, np.zeros(2), np.ones(2), 7, 1.5)
     assert a_ij == 0.5 and theirs.tolist() == [1.0, 1.0]
+
+
+def _printed_term_by_hand(ctrl, inp, consensus):
+    """Return the term summed sample by sample: the reference for missing samples."""
+    graph = ctrl.formation
+    vel = {s.sender: s[2][ctrl.vel] for s in consensus}
+    vel[ctrl.index] = inp.x_hat[ctrl.vel]
+    out = np.zeros(len(ctrl.vel))
+    for col, k in enumerate(graph.members):
+        m_ik = graph.inverse[graph.members.index(ctrl.index), col]
+        if k not in vel:
+            continue
+        e_dot_k = sum((w * (vel[k] - vel[j]) for j, w in graph.neighbours[k] if j in vel),
+                      np.zeros(len(ctrl.vel)))
+        out += m_ik * ctrl.slopes[k] * e_dot_k
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), present=st.lists(st.booleans(), min_size=4,
+                                                          max_size=4))
+def test_printed_term_with_missing_samples_is_the_sum_by_hand(seed, present):
+    """
+    Senders whose sample is missing drop out exactly as in the term summed by hand.
+
+    Failing case: reading a missing velocity as 0 (not leaving it out) differs.
+    """
+    sc = _load(_full())
+    agents = [AgentCore(sc, i) for i in range(4)]
+    rng = np.random.default_rng(seed)
+    states = rng.normal(size=(4, 6))
+    for i in (1, 2, 3):
+        ctrl = agents[i].controller
+        consensus = [NeighbourSample(1.0, states[i], states[j], j, 0.0)
+                     for j in range(4) if j != i and present[j]]
+        inp = ControlInput(0.0, 0, states[i], states[i], np.zeros(3), np.zeros(6), np.zeros(6))
+        got = ctrl.printed_term(inp, consensus)
+        np.testing.assert_allclose(got, _printed_term_by_hand(ctrl, inp, consensus),
+                                   atol=1e-12)
+        zeros = [NeighbourSample(1.0, states[i], states[j] if present[j] else np.zeros(6), j,
+                                 0.0) for j in range(4) if j != i]
+        if not all(present[j] for j in range(4) if j != i):
+            assert not np.allclose(ctrl.printed_term(inp, zeros), got)

@@ -338,6 +338,8 @@ class AdaptiveSlidingMode(Controller):
         self.index = ctx.index
         self.formation = config.formation
         self.slopes = {m: g['O'] for m, g in config.gains.items()}
+        self._printed = (None if self.formation is None
+                         else self._printed_arrays(ctx.n_agents))
         self._E = np.zeros(ctx.model.q)
         self._Z = np.zeros(ctx.model.q)
         self._scale()
@@ -373,19 +375,37 @@ class AdaptiveSlidingMode(Controller):
         return diff[self.pos], diff[self.vel], weight
 
     def printed_term(self, inp, consensus) -> np.ndarray:
-        """Return ``C_i = sum_k [(L + B)^-1]_ik O_k e_k'`` from the received velocities."""
+        """
+        Return ``C_i = sum_k [(L + B)^-1]_ik O_k e_k'`` from the received velocities.
+
+        ``e_k' = sum_j a_kj (v_k - v_j)`` over the formation neighbours ``j`` whose
+        velocity this agent holds (its own current, the others' received samples); a
+        follower ``k`` it holds no velocity of is left out of the sum. On arrays over the
+        team (``_printed_arrays``): the hot path of the printed law.
+        """
+        rows, weights, row_i, slopes = self._printed
+        n_vel = len(self.vel)
+        V = np.zeros((weights.shape[1], n_vel))
+        have = np.zeros(weights.shape[1])
+        for s in consensus:
+            V[s.sender], have[s.sender] = s[2][self.vel], 1.0
+        V[self.index], have[self.index] = inp.x_hat[self.vel], 1.0
+        w = weights * have                      # a_kj where j's velocity is held
+        e_dot = w.sum(axis=1)[:, None] * V[rows] - w @ V
+        gain = row_i * have[rows]               # [(L + B)^-1]_ik where v_k is held
+        return (gain[:, None] * slopes * e_dot).sum(axis=0)
+
+    def _printed_arrays(self, n_agents: int):
+        """Return ``(members, a_kj (M x N), row i of (L + B)^-1, O_k (M x q))``."""
         graph = self.formation
-        vel = {s.sender: s[2][self.vel] for s in consensus}
-        vel[self.index] = inp.x_hat[self.vel]
-        out = np.zeros(len(self.vel))
-        for col, k in enumerate(graph.members):
-            m_ik = graph.inverse[graph.members.index(self.index), col]
-            if m_ik == 0.0 or k not in vel:
-                continue
-            e_dot_k = sum((w * (vel[k] - vel[j]) for j, w in graph.neighbours[k] if j in vel),
-                          np.zeros_like(out))
-            out += m_ik * self.slopes[k] * e_dot_k
-        return out
+        members = np.array(graph.members)
+        weights = np.zeros((len(members), n_agents))
+        for r, k in enumerate(graph.members):
+            for j, w in graph.neighbours[k]:
+                weights[r, j] = w
+        row = np.asarray(graph.inverse[graph.members.index(self.index)], dtype=float)
+        slopes = np.array([self.slopes[k] for k in graph.members], dtype=float)
+        return members, weights, row, slopes
 
     def command(self, inp, consensus):
         """Return ``u_i = a_hat_i E_i`` (Eq. (19)), no bypass."""
