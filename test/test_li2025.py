@@ -29,10 +29,10 @@ SHORT = 7.0
 
 
 def test_the_study_is_listed_with_its_doi():
-    """``ft-formation studies`` finds li2025 with the paper's DOI and four cases."""
+    """``ft-formation studies`` finds li2025 with the paper's DOI and five cases."""
     study = find('li2025')
     assert study.paper.doi == '10.3390/jmse13050878' and study.paper.year == 2025
-    assert set(study.cases) == {'scenario1', 'scenario2', 'redundant1', 'redundant2'}
+    assert set(study.cases) == {'scenario1', 'scenario2', 'redundant1', 'redundant2', 'weak1'}
 
 
 def test_files_are_the_generated_ones():

@@ -31,6 +31,8 @@ CASES = {
                    'traditional': 'redundant_s1_traditional.yaml',
                    'no_ftc': 'redundant_s1_no_ftc.yaml'},
     'redundant2': {'proposed': 'redundant_s2_proposed.yaml'},
+    'weak1': {'proposed': 'weak_s1_proposed.yaml', 'traditional': 'weak_s1_traditional.yaml',
+              'no_ftc': 'weak_s1_no_ftc.yaml'},
 }
 
 

@@ -44,6 +44,9 @@ import numpy as np
 from scipy.signal import find_peaks
 
 ONSET = 5.0
+#: How much slower than the homogeneous check the team's slowest pole must be (1/s) for
+#: the report to say the check misses the coupling between types.
+SPECTRUM_GAP = 0.05
 SETTLE_THRESHOLD = 1.0
 #: The paper's stated values (notes_002 Sec. 6.7): (a) proposed, (b) traditional.
 PAPER_PEAKS = {
@@ -330,7 +333,7 @@ def _outage_lines(case: str, scenario) -> list[str]:
     if not lost:
         return []
     where = ', '.join(f'agent {a} channel {c} from {t:g} s' for a, c, t in lost)
-    if case.startswith('redundant'):
+    if not case.startswith('scenario'):      # redundant1/2, weak1: two banks per axis
         return [f'Actuators lost (rho = 1): {where}. With two actuators per axis the other '
                 'bank takes the axis (the allocation moves the effort; `actuators.png`).', '']
     return [f'Actuators lost (rho = 1): {where}. With the literal C = I (one actuator per '
@@ -338,6 +341,27 @@ def _outage_lines(case: str, scenario) -> list[str]:
             'allocation can steer it, so those followers drift and the raw errors above grow '
             'without bound (they are the drift, not a control result). The redundant cases '
             'are where the schemes can differ.', '']
+
+
+def _spectrum_lines(scenario) -> list[str]:
+    """Return the team's slowest closed-loop poles beside the homogeneous gain check."""
+    from ft_formation.studies.li2025.team_spectrum import slowest_poles
+    poles = slowest_poles(scenario)
+    checks = {scenario.agent_type(a).name: scenario.agent_type(a).controller.check
+              for a in range(scenario.n_agents) if a != scenario.space.leader}
+    homogeneous = max(c['max_real_eig'] for c in checks.values())
+    slow = poles[0]
+    text = ', '.join(f'{p.real:.3f} {"+-" if p.imag > 1e-9 else ""}'
+                     f'{abs(p.imag):.3f}j' if p.imag > 1e-9 else f'{p.real:.3f}' for p in poles)
+    return ['## The team closed loop (fault-free, linear, continuous time)', '',
+            "The slowest eigenvalues of the followers' errors against the leader, the whole "
+            'heterogeneous team with its own cross-type pairing '
+            '(`studies/li2025/team_spectrum.py`): ' + text + f'; time constant '
+            f'{-1.0 / slow.real:.1f} s. The homogeneous gain check of `lqr_consensus` '
+            f'(each type alone against its Laplacian) gives {homogeneous:.3f}'
+            + (': it does not see the coupling between types (the USV neighbour read at zero '
+               'attitude drags the team; the case weak1 weighs those edges 0.1).'
+               if slow.real > homogeneous + SPECTRUM_GAP else '.'), '']
 
 
 def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
@@ -373,7 +397,8 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
     Parameters
     ----------
     case : str
-        ``scenario1``, ``scenario2``, ``redundant1`` or ``redundant2``.
+        ``scenario1``, ``scenario2`` (literal ``C``), ``redundant1``, ``redundant2`` or
+        ``weak1`` (two actuators per axis; ``weak1`` also with weak cross-type edges).
     variants : dict
         ``{variant: loaded scenario}``, the first the proposed scheme.
     out : pathlib.Path
@@ -437,6 +462,7 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
     lines += claim_rows(numbers, PAPER_PEAKS[paper_case], PAPER_COUNTS, NO_FTC_VX_PEAK,
                         paper_case == 'scenario1' and 'traditional' in numbers) + ['']
     lines += _outage_lines(case, next(iter(variants.values())))
+    lines += _spectrum_lines(next(iter(variants.values())))
     lines += ['## Errata, computed', ''] + errata_rows() + ['']
     lines += ['## Figures', '', f'![states]({_figure_states(traces, out)})', '',
               f'![errors]({_figure_errors(traces, out)})', '']

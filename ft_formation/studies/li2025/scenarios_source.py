@@ -163,7 +163,19 @@ ALLOCATION_TEXT = {
         '#   false (W = I: fault-blind pseudo-inverse, equal split) and no outage handling.'),
 }
 
-#: name -> (title, variant kind, fault scenario)
+#: Weight of the cross-type edges (UAV_i - USV_i, USV_i - UUV_i) in the weak-coupling
+#: reading: the paper never gives the a_ij^kl of Eqs. (19)/(20).
+WEAK_CROSS_WEIGHT = 0.1
+WEAK_TITLE = (
+    '\n#\n# CROSS-TYPE WEIGHT {w:g} (our alternative reading, not the paper): the edges '
+    'between a USV and\n# a UAV or UUV weigh {w:g}, the others 1. Read with weight 1, the '
+    'USV neighbour seen at zero\n# attitude (a = g angle: zero acceleration, zero jerk) '
+    'drags the whole team: a common mode\n# at -0.094 +- 0.277j (time constant 10.6 s) '
+    'on x and y, which the homogeneous gain check\n# (-0.399) does not see; with {w:g} the '
+    'slowest x/y pole is at about -0.40 (the report\n# computes both, '
+    'studies/li2025/team_spectrum.py).')
+
+#: name -> (title, variant kind, fault scenario[, cross-type weight])
 VARIANTS = {
     's1_proposed': ('Fault scenario 1, (a) the proposed scheme (literal C).',
                     'literal_proposed', 1),
@@ -181,6 +193,14 @@ VARIANTS = {
                             '(departure).', 'redundant_no_ftc', 1),
     'redundant_s2_proposed': ('Fault scenario 2, (a) proposed, REDUNDANT actuators '
                               '(departure).', 'redundant_proposed', 2),
+    'weak_s1_proposed': ('Fault scenario 1, (a) proposed, REDUNDANT actuators, weak '
+                         'cross-type coupling (departures).', 'redundant_proposed', 1,
+                         WEAK_CROSS_WEIGHT),
+    'weak_s1_traditional': ('Fault scenario 1, (b) traditional, REDUNDANT actuators, weak '
+                            'cross-type coupling (departures).', 'redundant_traditional', 1,
+                            WEAK_CROSS_WEIGHT),
+    'weak_s1_no_ftc': ('Fault scenario 1, (c) no FTC, REDUNDANT actuators, weak cross-type '
+                       'coupling (departures).', 'redundant_no_ftc', 1, WEAK_CROSS_WEIGHT),
 }
 
 
@@ -237,7 +257,10 @@ def _flow(M: np.ndarray) -> str:
 
 def scenario_text(name: str) -> str:
     """Return the YAML text of variant ``name``."""
-    title, kind, fault_case = VARIANTS[name]
+    title, kind, fault_case, *rest = VARIANTS[name]
+    cross = rest[0] if rest else 1.0
+    if cross != 1.0:
+        title += WEAK_TITLE.format(w=cross)
     banks = 2 if kind.startswith('redundant') else 1
     out = [HEADER.format(title=title, onset=ONSET, allocation=ALLOCATION_TEXT[kind],
                          duration=DURATION, rate=RATE)]
@@ -264,10 +287,16 @@ def scenario_text(name: str) -> str:
     out.append('\nformation:\n  leader: 1\n'
                f'  components: [{", ".join(CHAIN_COMPONENTS)}]\n  position: [x, y, z]\n'
                f'  offsets: [{", ".join(["0"] * 12)}]\n\n')
+    kinds = dict(zip(range(1, len(MEMBERS) + 1), members))
+
+    def edge(i, j):
+        pair = {kinds[i], kinds[j]}          # follower types; the leader's pinning stays 1
+        w = cross if 'usv' in pair and len(pair) == 2 and 'leader' not in pair else 1.0
+        return f'[{i}, {j}]' if w == 1.0 else f'[{i}, {j}, {w:g}]'
     edges = [[i, j] for i, j in FOLLOWER_EDGES] + [[j, i] for i, j in FOLLOWER_EDGES]
     edges += [[p, 1] for p in PINNED]
     out.append('graphs:\n  modes:\n    - name: sec52\n      edges: [' + ', '.join(
-        f'[{i}, {j}]' for i, j in sorted(edges)) + ']\n\n')
+        edge(i, j) for i, j in sorted(edges)) + ']\n\n')
     out.append('faults:\n')
     for agent, row in FAULTS[fault_case].items():
         for ch, value in enumerate(row, start=1):

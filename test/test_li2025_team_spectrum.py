@@ -1,0 +1,81 @@
+"""
+The whole team's linear closed loop (``studies/li2025/team_spectrum.py``).
+
+Checks and failing cases:
+
+* the matrix exponential of the follower matrix reproduces the engine's fault-free run
+  (x and y of every follower at 2, 5 and 10 s within 0.15 m of errors of ~60 m); with
+  the USV's attitude read as its own (difference left out, the other reading of the
+  pairing) it does not;
+* with every cross-type edge at weight 1 the team has the slow common mode -0.094 +-
+  0.277j that the homogeneous gain check (-0.399) does not see; the weak-coupling
+  reading (0.1) moves it below -0.35;
+* the report says so for the first and not for the second.
+"""
+
+import dataclasses
+import warnings
+
+from ft_formation.core.engine import simulate, with_duration
+from ft_formation.core.scenario import load_scenario
+from ft_formation.studies import find
+from ft_formation.studies.li2025.report import _spectrum_lines
+from ft_formation.studies.li2025.team_spectrum import follower_matrix, slowest_poles
+import numpy as np
+import pytest
+import scipy.linalg
+
+
+def _load(case):
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        return load_scenario(find('li2025').scenario(case, 'proposed'))
+
+
+def _leader_relative(scenario, X, k, blocks):
+    space = list(scenario.space.components)
+    lead = scenario.space.leader
+    return np.concatenate([X[a, k, [space.index(c) for c in comps]]
+                           - X[lead, k, [space.index(c) for c in comps]]
+                           for a, comps, _ in blocks])
+
+
+def _worst_gap(scenario, M, blocks, trace):
+    X = np.asarray(trace.formation_x)
+    xi0 = _leader_relative(scenario, X, 0, blocks)
+    planar = [off + comps.index(c) for _, comps, off in blocks for c in ('x', 'y')]
+    gaps = []
+    for T in (2.0, 5.0, 10.0):
+        k = int(round(T / trace.dt))
+        model = scipy.linalg.expm(M * T) @ xi0
+        gaps.append(np.max(np.abs(model[planar]
+                                  - _leader_relative(scenario, X, k, blocks)[planar])))
+    return max(gaps)
+
+
+@pytest.fixture(scope='module')
+def fault_free():
+    scenario = dataclasses.replace(with_duration(_load('redundant1'), 10.0), faults=[])
+    return scenario, simulate(scenario)
+
+
+def test_the_matrix_is_the_engines_team(fault_free):
+    scenario, trace = fault_free
+    M, blocks = follower_matrix(scenario)
+    assert _worst_gap(scenario, M, blocks, trace) < 0.15
+    # The other pairing reading (a USV neighbour's missing attitude left out): not ours.
+    other = dataclasses.replace(scenario, types=tuple(
+        dataclasses.replace(t, controller=dataclasses.replace(t.controller, unshared_zero=()))
+        if hasattr(t.controller, 'unshared_zero') else t for t in scenario.types))
+    M2, _ = follower_matrix(other)
+    assert _worst_gap(scenario, M2, blocks, trace) > 1.0
+
+
+def test_the_slow_common_mode_and_the_weak_reading():
+    strong = slowest_poles(_load('redundant1'))[0]
+    assert strong.real == pytest.approx(-0.094, abs=2e-3)
+    assert strong.imag == pytest.approx(0.277, abs=2e-3)
+    weak = slowest_poles(_load('weak1'))[0]
+    assert weak.real < -0.35
+    assert 'does not see the coupling' in '\n'.join(_spectrum_lines(_load('redundant1')))
+    assert 'does not see' not in '\n'.join(_spectrum_lines(_load('weak1')))
