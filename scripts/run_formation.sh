@@ -201,7 +201,9 @@ restart_process() {  # restart_process K : the same command again, its log appen
 check_restarted() {  # check_restarted K : clear, or kill a hung restarted process
     local k=$1 since lines
     read -r since lines <<<"${awaiting[$k]}"
-    if tail -n "+$((lines + 1))" "$out/logs/${names[$k]}.log" | grep -Eq '(INFO|WARN|ERROR)'; then
+    # One awk, no pipe: with pipefail, grep -q leaving early would fail the pipeline.
+    if awk -v from=$((lines + 1)) 'NR >= from && /(INFO|WARN|ERROR)/ { found = 1; exit }
+                                   END { exit !found }' "$out/logs/${names[$k]}.log"; then
         unset "awaiting[$k]"
     elif [ $(( $(date +%s) - since )) -ge "$restart_timeout" ]; then
         unset "awaiting[$k]"
