@@ -69,8 +69,9 @@ def test_short_report(tmp_path, short_runs):
 
 def test_the_ros_section_applies_the_parity_rule_and_says_the_timing(tmp_path, short_runs):
     """
-    A ROS trace equal to the offline one is in parity; one with a follower 3 m off after
-    the fault is not (the failing case); the real-time verdict is printed.
+    A ROS trace equal to the offline one is in parity, the real-time verdict printed.
+
+    Failing case: a trace with a follower 3 m off after the fault is not in parity.
     """
     scenario, offline = short_runs['fixed']
     same = ros_parity(scenario, offline, offline)
