@@ -79,3 +79,45 @@ def test_the_slow_common_mode_and_the_weak_reading():
     assert weak.real < -0.35
     assert 'does not see the coupling' in '\n'.join(_spectrum_lines(_load('redundant1')))
     assert 'does not see' not in '\n'.join(_spectrum_lines(_load('weak1')))
+
+
+#: notes_002 Sec. 5.2, signs restored: the followers' Laplacian (UAV1-3, USV1-3, UUV1-3).
+NOTES_LAPLACIAN = np.array([
+    [3, -1, -1, -1, 0, 0, 0, 0, 0], [-1, 3, -1, 0, -1, 0, 0, 0, 0],
+    [-1, -1, 3, 0, 0, -1, 0, 0, 0], [-1, 0, 0, 4, -1, -1, -1, 0, 0],
+    [0, -1, 0, -1, 4, -1, 0, -1, 0], [0, 0, -1, -1, -1, 4, 0, 0, -1],
+    [0, 0, 0, -1, 0, 0, 3, -1, -1], [0, 0, 0, 0, -1, 0, -1, 3, -1],
+    [0, 0, 0, 0, 0, -1, -1, -1, 3]], dtype=float)
+#: notes_002 Sec. 6.4 (Table 1), in the scenario's component order.
+TABLE_1 = {
+    1: [5, 5, 5, 5, 5, 5], 2: [10, 15, 18, 10, 15, 25], 3: [50, 20, 15, 20, 25, 35],
+    4: [27, 19, 50, 29, 20, 20], 5: [50, 55, 25, 20], 6: [20, 50, 35, 15],
+    7: [10, 20, 15, 25], 8: [30, 45, 60, 25, 10, 10], 9: [50, 10, 20, 20, 10, 10],
+    10: [20, 25, 35, 15, 35, 10]}
+
+
+def test_the_graph_and_the_initial_values_are_the_notes():
+    """
+    The scenario's graph is the notes' Laplacian with the pinning L_l, Table 1 the states.
+
+    Reading checked here too: the UUV z values are depths (negated); the attitude entries
+    start at 0. Failing case: the weak-coupling case's graph is not the notes' Laplacian.
+    """
+    scenario = _load('redundant1')
+    followers = list(range(1, 10))
+    A = np.array(scenario.graphs[0].adjacency, dtype=float)
+    lap = np.diag(A[followers][:, followers].sum(axis=1)) - A[followers][:, followers]
+    assert np.array_equal(lap, NOTES_LAPLACIAN)
+    assert np.array_equal(A[followers, 0], [1, 0, 0, 1, 0, 0, 1, 0, 0])
+    eigs = np.sort(np.linalg.eigvalsh(lap + np.diag(A[followers, 0])))
+    assert np.allclose(eigs, [0.2679, 1.2679, 3, 3.2679, 3.7321, 4, 4.7321, 6, 6.7321],
+                       atol=1e-4)
+    for agent, values in TABLE_1.items():
+        x0 = np.asarray(scenario.x0[agent - 1], dtype=float)
+        expect = list(values)
+        if agent >= 8:
+            expect[2] = -expect[2]
+        assert np.array_equal(x0[:len(values)], expect), agent
+        assert not np.any(x0[len(values):])
+    weak = np.array(_load('weak1').graphs[0].adjacency)
+    assert not np.array_equal(weak, A)

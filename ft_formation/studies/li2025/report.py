@@ -38,16 +38,16 @@ from ft_formation.core.allocators.fault_weighted_qp import weighted_pseudo_inver
 from ft_formation.core.controllers.lqr_consensus import (
     equivalent_input_weight, printed_input_weight)
 from ft_formation.core.engine import simulate
-from ft_formation.report.plot import save_figure
 from ft_formation.studies.li2025.claims import claim_rows, FACTOR, outages
+from ft_formation.studies.li2025.figures import (
+    figure_actuators, figure_errors, figure_space, figure_states)
+from ft_formation.studies.li2025.metrics import (  # noqa: F401 (their names, re-exported)
+    deviation, errors, fault_free, metrics_of, ONSET, realised_cost, SETTLE_THRESHOLD)
 import numpy as np
-from scipy.signal import find_peaks
 
-ONSET = 5.0
 #: How much slower than the homogeneous check the team's slowest pole must be (1/s) for
 #: the report to say the check misses the coupling between types.
 SPECTRUM_GAP = 0.05
-SETTLE_THRESHOLD = 1.0
 #: The paper's stated values (notes_002 Sec. 6.7): (a) proposed, (b) traditional.
 PAPER_PEAKS = {
     'scenario1': {'x': (3.0, 8.0), 'y': (-2.0, 5.0), 'vx': (2.0, 5.0), 'vy': (1.5, 4.0)},
@@ -56,118 +56,6 @@ PAPER_PEAKS = {
 }
 PAPER_COUNTS = {'x': (1, 4), 'y': (1, 3), 'vx': (1, 4), 'vy': (1, 3)}
 NO_FTC_VX_PEAK = 15.0
-
-
-def errors(scenario, trace) -> dict:
-    """Return ``{component: (N, K) error}`` against the leader, NaN where not measured."""
-    space = list(scenario.space.components)
-    err = np.array(trace.error, dtype=float)            # (N, K, m), leader NaN
-    out = {}
-    for name in ('x', 'y', 'z', 'vx', 'vy', 'vz'):
-        e = err[:, :, space.index(name)].copy()
-        for a in range(scenario.n_agents):
-            kind = scenario.agent_type(a)
-            if name not in kind.components:
-                e[a] = np.nan
-            elif kind.model.state_bounds and name in ('z', 'vz'):
-                e[a] = np.nan                          # the UUV surface: a gap, not 0
-        out[name] = e
-    return out
-
-
-def _signed_peak(e: np.ndarray, mask: np.ndarray) -> float:
-    window = e[:, mask]
-    if not np.isfinite(window).any():
-        return float('nan')
-    k = np.nanargmax(np.abs(window))
-    return float(window.flat[k])
-
-
-def metrics_of(scenario, trace) -> dict:
-    """Return the written-rule numbers of one run."""
-    t = np.asarray(trace.t)
-    after = t >= ONSET
-    errs = errors(scenario, trace)
-    out = {'peak': {}, 'count': {}}
-    for name, e in errs.items():
-        out['peak'][name] = _signed_peak(e, after)
-        team = np.nanmax(np.abs(e[:, after]), axis=0)
-        if team.size and np.isfinite(team).any():
-            peaks, _ = find_peaks(team, prominence=0.1 * np.nanmax(team))
-            out['count'][name] = int(len(peaks))
-        else:
-            out['count'][name] = 0
-    pos = np.sqrt(np.nansum(np.stack([errs[c] ** 2 for c in ('x', 'y', 'z')]), axis=0))
-    team_pos = np.nanmax(pos, axis=0)
-    above = np.flatnonzero(team_pos >= SETTLE_THRESHOLD)
-    out['settling'] = (None if above.size and above[-1] == len(t) - 1
-                       else float(t[above[-1] + 1]) if above.size else 0.0)
-    out['final_pos'] = float(team_pos[-1])
-    out['iae'] = float(np.nansum(pos) * trace.dt)
-    u = np.nan_to_num(np.asarray(trace.u_cmd, dtype=float))
-    out['effort'] = float(np.sum(u[1:] ** 2) * trace.dt)
-    out['cost'] = realised_cost(scenario, trace)
-    slack = trace.extra.get('alloc.slack')
-    stage = trace.extra.get('alloc.stage')
-    out['slack_max'] = float(np.nanmax(slack)) if slack is not None else None
-    out['slack_share'] = (float(np.nanmean(stage[np.isfinite(stage)]))
-                          if stage is not None and np.isfinite(stage).any() else None)
-    status = trace.extra.get('alloc.status')
-    out['not_solved'] = (int(np.sum(np.isfinite(status) & (status != 1.0)))
-                         if status is not None else None)
-    return out
-
-
-def realised_cost(scenario, trace) -> float:
-    """
-    Return ``sum_i int (e_i^T Q_i e_i + v_i^T R_i v_i) dt`` over the followers (Eqs. (21)-(22)).
-
-    Each scheme's own objective as run: ``Q_i``, ``R_i`` of the agent's type, ``e_i`` its
-    error against the leader on its own components (the UUV's ``z``/``vz`` gap counted
-    as 0, as in :func:`errors`), ``v_i = C u_i`` with the type's ``input_map`` (the
-    allocated schemes' virtual input) or ``u_i`` itself (the traditional scheme, whose
-    ``R`` is then Sec. 4's ``R_u``). Rectangle rule at the control period.
-    """
-    space = list(scenario.space.components)
-    errs = np.asarray(trace.error, dtype=float)
-    u_all = np.asarray(trace.u_cmd, dtype=float)
-    total = 0.0
-    for a in range(scenario.n_agents):
-        if a == scenario.space.leader:
-            continue
-        kind = scenario.agent_type(a)
-        sec = scenario.raw['agents']['types'][kind.name]['controller']
-        cols = [space.index(c) for c in kind.components]
-        e = np.nan_to_num(errs[a][:, cols])
-        if kind.model.state_bounds:
-            e[:, [kind.components.index(c) for c in ('z', 'vz')]] = 0.0
-        n = e.shape[1]
-        u = np.nan_to_num(u_all[a][:, :kind.model.q])
-        v = u @ np.asarray(sec['input_map'], float).T if 'input_map' in sec else u
-        Q, R = (np.asarray(sec[w], float) if isinstance(sec[w], list)
-                else float(sec[w]) * np.eye(size) for w, size in (('Q', n), ('R', v.shape[1])))
-        total += float(np.sum(np.einsum('ki,ij,kj->k', e, Q, e)
-                              + np.einsum('ki,ij,kj->k', v, R, v)) * trace.dt)
-    return total
-
-
-def deviation(scenario, trace, reference) -> dict:
-    """Return ``{component: max |x - x^0|}`` after the onset (the fault-induced part)."""
-    t = np.asarray(trace.t)
-    after = t >= ONSET
-    space = list(scenario.space.components)
-    fx, rx = np.asarray(trace.formation_x), np.asarray(reference.formation_x)
-    out = {}
-    for name in ('x', 'y', 'z', 'vx', 'vy', 'vz'):
-        d = np.abs(fx[1:, :, space.index(name)] - rx[1:, :, space.index(name)])[:, after]
-        out[name] = float(np.nanmax(d)) if np.isfinite(d).any() else float('nan')
-    return out
-
-
-def fault_free(scenario):
-    """Return ``scenario`` without its faults (the reference of :func:`deviation`)."""
-    import dataclasses
-    return dataclasses.replace(scenario, faults=[], name=scenario.name + '_fault_free')
 
 
 def errata_rows() -> list[str]:
@@ -198,127 +86,6 @@ def errata_rows() -> list[str]:
         f'| C = [I I], rho_3 = 1 (outage): share of actuator 3 | '
         f'{weighted_pseudo_inverse(C2, w2)[2, 2]:.2e} |',
     ]
-
-
-def _figure_actuators(scenario, trace, out: Path) -> str | None:
-    """Per-actuator command of a redundant agent against its rho (bank 1 faulted)."""
-    from ft_formation.core.faults import ActuatorFaults, fault_from_spec
-    agent = 2      # 0-based row: UAV2 (agent 3), rho_1 = sin^2 t, rho_3 = 1/(2t)
-    q = scenario.agent_type(agent).model.q
-    if q < 6:
-        return None
-    faults = ActuatorFaults(q, [fault_from_spec(s, q)[1:] for s in scenario.faults
-                                if int(s['agent']) == agent + 1])
-    t = np.asarray(trace.t)
-    rho = np.array([faults.known_loss(tk) for tk in t])
-    u = np.asarray(trace.u_cmd[agent], dtype=float)
-    eps = 1e-3
-    window = t >= ONSET - 1.0
-    total = u[:, 0] + u[:, 3]
-    usable = (t >= ONSET) & (np.abs(total) > 1e-6)
-    share = np.where(usable, u[:, 0] / np.where(usable, total, 1.0), np.nan)
-
-    def draw(fig):
-        left, right = fig.subplots(1, 2)
-        left.plot(t[window], u[window, 0], label='actuator 1 (bank 1, rho_1 = sin^2 t)')
-        left.plot(t[window], u[window, 3], label='actuator 4 (bank 2, healthy)')
-        left.axvline(ONSET, color='k', ls=':', lw=0.8)
-        left.set_xlabel('t (s)')
-        left.set_ylabel('command, x axis')
-        left.legend(fontsize=8)
-        grid = np.linspace(0.0, 1.0, 101)
-        right.plot(rho[usable, 0], share[usable], '.', ms=3, label='ours: u_1 / (u_1 + u_4)')
-        right.plot(grid, (1 + eps - grid) / (2 + 2 * eps - grid), 'k-', lw=0.8,
-                   label='(1 + eps - rho) / (2 + 2 eps - rho)')
-        right.set_xlabel('rho_1')
-        right.set_ylabel('share of the x command on actuator 1')
-        right.legend(fontsize=8)
-        fig.suptitle('UAV2 (agent 3), two actuators per axis: the allocation moves effort '
-                     'off the failing one')
-
-    path = out / 'actuators.png'
-    save_figure(path, draw, size=(12, 5))
-    return path.name
-
-
-_AXES = ('x', 'y', 'z', 'vx', 'vy', 'vz')
-
-
-def _figure_grid(traces: dict, out: Path, name: str, series, title) -> str:
-    """One row per variant, one column per component: ``series(scenario, trace, comp)``."""
-    names = list(traces)
-
-    def draw(fig):
-        axes = fig.subplots(len(names), len(_AXES), sharex=True, squeeze=False)
-        for row, variant in enumerate(names):
-            sc, trace = traces[variant]
-            for col, comp in enumerate(_AXES):
-                ax = axes[row][col]
-                for values, style in series(sc, trace, comp):
-                    ax.plot(trace.t, values, **{'lw': 0.8, **style})
-                ax.axvline(ONSET, color='k', ls=':', lw=0.8)
-                ax.set_title(title(variant, comp), fontsize=9)
-        fig.supxlabel('t (s)')
-
-    path = out / name
-    save_figure(path, draw, size=(18, 3 * len(names)))
-    return path.name
-
-
-def _figure_errors(traces: dict, out: Path) -> str:
-    """Position and velocity errors of every variant (Figs. 10-15, 18, 19 in one)."""
-    def series(sc, trace, comp):
-        return [(errors(sc, trace)[comp][1:].T, {})]
-    return _figure_grid(traces, out, 'errors.png', series,
-                        lambda variant, comp: f'{variant}: e_{comp}')
-
-
-def _figure_states(traces: dict, out: Path) -> str:
-    """Every agent's states and the leader's (dashed) per variant (Figs. 4-9)."""
-    def series(sc, trace, comp):
-        c = list(sc.space.components).index(comp)
-        x = np.asarray(trace.formation_x)[:, :, c]
-        lead = sc.space.leader
-        rows = [(x[a], {}) for a in range(sc.n_agents) if a != lead]
-        return rows + [(x[lead], {'color': 'k', 'ls': '--', 'lw': 1.2})]
-    return _figure_grid(traces, out, 'states.png', series,
-                        lambda variant, comp: f'{variant}: {comp} (leader dashed)')
-
-
-def _figure_space(scenario, trace, out: Path) -> str:
-    """Draw the team in 3-D (Fig. 17) and the attitude errors of UAVs and UUVs (Fig. 16)."""
-    space = list(scenario.space.components)
-    x = np.asarray(trace.formation_x)
-    kinds = [scenario.agent_type(a).name for a in range(scenario.n_agents)]
-    colours = {'leader': 'k', 'uav': 'tab:blue', 'usv': 'tab:green', 'uuv': 'tab:red'}
-    err = np.asarray(trace.error)
-
-    def draw(fig):
-        ax = fig.add_subplot(1, 2, 1, projection='3d')
-        for a, kind in enumerate(kinds):
-            z = x[a, :, space.index('z')]
-            z = np.zeros_like(z) if not np.isfinite(z).any() else np.nan_to_num(z)
-            ax.plot(x[a, :, space.index('x')], x[a, :, space.index('y')], z,
-                    color=colours.get(kind, 'grey'), lw=0.8, label=kind if kind not in
-                    kinds[:a] else None)
-        ax.set_xlabel('x')
-        ax.set_ylabel('y')
-        ax.set_zlabel('z')
-        ax.legend(fontsize=8)
-        ax2 = fig.add_subplot(1, 2, 2)
-        for a, kind in enumerate(kinds):
-            if kind in ('uav', 'uuv'):
-                for comp, style in (('ax', '-'), ('ay', '--'), ('az', ':')):
-                    ax2.plot(trace.t, err[a, :, space.index(comp)], style, lw=0.7,
-                             color=colours[kind])
-        ax2.axvline(ONSET, color='k', ls=':', lw=0.8)
-        ax2.set_xlabel('t (s)')
-        ax2.set_ylabel('attitude error a = g angle (solid x, dashed y, dotted z)')
-        fig.suptitle('the team in space (Fig. 17) and the attitude errors (Fig. 16)')
-
-    path = out / 'space.png'
-    save_figure(path, draw, size=(14, 6))
-    return path.name
 
 
 def _fmt(value, spec='.3g') -> str:
@@ -464,11 +231,11 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
     lines += _outage_lines(case, next(iter(variants.values())))
     lines += _spectrum_lines(next(iter(variants.values())))
     lines += ['## Errata, computed', ''] + errata_rows() + ['']
-    lines += ['## Figures', '', f'![states]({_figure_states(traces, out)})', '',
-              f'![errors]({_figure_errors(traces, out)})', '']
+    lines += ['## Figures', '', f'![states]({figure_states(traces, out)})', '',
+              f'![errors]({figure_errors(traces, out)})', '']
     first = next(iter(variants))
-    lines += [f'![space]({_figure_space(*traces[first], out)})', '']
-    fig = _figure_actuators(*traces[first], out)
+    lines += [f'![space]({figure_space(*traces[first], out)})', '']
+    fig = figure_actuators(*traces[first], out)
     if fig:
         lines += [f'![actuators]({fig})', '']
     if bags:
