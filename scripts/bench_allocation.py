@@ -2,14 +2,15 @@
 """
 Benchmark the fault-weighted QP allocator: OSQP solve time per tick and per agent.
 
-``python scripts/bench_allocation.py [--scenario FILE] [--ticks K] [--rate HZ]`` runs the
-scenario offline for ``K`` ticks (default 500), timing every ``allocate`` call of every
+``python scripts/bench_allocation.py [--scenario FILE] [--ticks K] [--rate HZ]
+[--per-process K]`` runs the scenario offline for ``K`` ticks (default 500), timing every ``allocate`` call of every
 agent whose allocator is ``fault_weighted_qp`` (the QP solves, both stages), and prints
 p50 / p99 / max per agent and over all agents, the share of ticks that needed the slack
 stage, and the fraction of the control period (default the scenario's rate, or
-``--rate``) one agent's allocation takes at p50 and p99. Every agent runs its own
-allocator in its own process in a ROS run, so the per-agent figure is the one to set
-against the period.
+``--rate``) one agent's allocation takes at p50 and p99; then, per process of the split
+``scripts/run_formation.sh`` makes (``--per-process K`` to choose), the allocations of
+its agents in one tick summed, the figure to set against the period when several agents
+share a process.
 
 The figures depend on the machine and its load; run it on an idle machine (it is a
 timing benchmark).
@@ -18,6 +19,7 @@ timing benchmark).
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 import time
 import warnings
@@ -69,6 +71,8 @@ def main() -> int:
     parser.add_argument('--scenario', type=Path, default=DEFAULT)
     parser.add_argument('--ticks', type=int, default=500)
     parser.add_argument('--rate', type=float, default=None, help='control rate (Hz)')
+    parser.add_argument('--per-process', type=int, default=None,
+                        help="agents per process (default: run_formation.sh's split)")
     args = parser.parse_args()
     times, stages, scenario = run(args.scenario, args.ticks)
     if not times:
@@ -88,7 +92,28 @@ def main() -> int:
     print(f'{"all":>6} {p50:9.1f} {p99:9.1f} {every.max():9.1f}')
     print(f"one agent's allocation per tick: p50 {100 * p50 / period_us:.2f} %, "
           f'p99 {100 * p99 / period_us:.2f} % of the {rate:g} Hz period')
+    k = args.per_process or run_script_split(scenario.n_agents, os.cpu_count() or 2)
+    print(f'per process of {k} agents (the split of scripts/run_formation.sh on '
+          f'{os.cpu_count()} cores unless --per-process): the allocations of its agents '
+          'in one tick, summed')
+    for first in range(1, scenario.n_agents + 1, k):
+        group = [a for a in range(first, first + k) if a in times]
+        if not group:
+            continue
+        n = min(len(times[a]) for a in group)
+        per_tick = np.sum([np.array(times[a][:n]) for a in group], axis=0) * 1e6
+        t50, t99 = np.percentile(per_tick, 50), np.percentile(per_tick, 99)
+        print(f'  agents {first}-{min(first + k - 1, scenario.n_agents)} '
+              f'({len(group)} with the QP): p50 {t50:.1f} us, p99 {t99:.1f} us per tick, '
+              f'{100 * t99 / period_us:.2f} % of the period at p99')
     return 0
+
+
+def run_script_split(n_agents: int, cores: int) -> int:
+    """Return ``run_formation.sh``'s automatic agents per process (its rule, restated)."""
+    if n_agents <= 4 * cores:
+        return 1
+    return -(-n_agents // (2 * cores))
 
 
 if __name__ == '__main__':
