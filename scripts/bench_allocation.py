@@ -4,13 +4,13 @@ Benchmark the fault-weighted QP allocator: OSQP solve time per tick and per agen
 
 ``python scripts/bench_allocation.py [--scenario FILE] [--ticks K] [--rate HZ]
 [--per-process K]`` runs the scenario offline for ``K`` ticks (default 500), timing every
-``allocate`` call of every agent whose allocator is ``fault_weighted_qp`` (the QP solves, both stages), and prints
-p50 / p99 / max per agent and over all agents, the share of ticks that needed the slack
-stage, and the fraction of the control period (default the scenario's rate, or
-``--rate``) one agent's allocation takes at p50 and p99; then, per process of the split
-``scripts/run_formation.sh`` makes (``--per-process K`` to choose), the allocations of
-its agents in one tick summed, the figure to set against the period when several agents
-share a process.
+``allocate`` call of every agent whose allocator is ``fault_weighted_qp`` (the QP solves,
+both stages). It prints p50 / p99 / max per agent and over all agents, the share of ticks
+that needed the slack stage, and the fraction of the control period (default the
+scenario's rate, or ``--rate``) one agent's allocation takes at p50 and p99; then, per
+process of the split ``scripts/run_formation.sh`` makes (``--per-process K`` to choose),
+the allocations of its agents in one tick summed: the figure to set against the period
+when several agents share a process.
 
 The figures depend on the machine and its load; run it on an idle machine (it is a
 timing benchmark).
