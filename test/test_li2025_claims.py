@@ -133,3 +133,40 @@ def test_realised_cost_is_each_schemes_own_objective():
     T = len(trace.t) * trace.dt
     assert realised_cost(scenario, fake) == pytest.approx((50.0 + 40.0 * 4.0) * T)
     assert abs(realised_cost(scenario, fake) - (50.0 + 40.0 * 2.0) * T) > 1.0
+
+
+def test_a_live_failure_command_moves_the_allocation():
+    """
+    A live failure command reaches the allocator: the other bank takes the axis.
+
+    Through the injector's state and the agent's fault-state reader. The path of a ROS run without the transport: ``apply_command`` (the injector), its
+    JSON message (``fault_injector._publish``'s layout), ``apply_fault_state`` (the
+    agent), ``AgentCore.set_faults``. Failing case: the same command on a channel the
+    agent lacks is refused and the allocation is unchanged.
+    """
+    import json
+    from types import SimpleNamespace
+    from ft_formation.core.agent import AgentCore
+    from ft_formation.core.fault_commands import apply_command
+    from ft_formation.core.faults import FaultSpecError
+    from ft_formation.ros.inputs import apply_fault_state
+    scenario = dataclasses.replace(with_duration(_load('redundant1', 'proposed'), 1.0),
+                                   faults=[])
+    agent = AgentCore(scenario, 1)                     # UAV1: actuators x1 y1 z1 x2 y2 z2
+    v = np.array([1.0, -2.0, 0.5])
+    before = agent.allocator.allocate(v, 0.5)
+    assert np.allclose(before[:3], before[3:])         # healthy: an equal split
+    specs, revision = {2: []}, {2: 0}
+    apply_command('agent=2 channel=1 type=failure value=0.8 start=0', specs, revision,
+                  scenario.n_agents, 6)
+    msg = SimpleNamespace(data=json.dumps({'sender': 'fault_injector', 'agent': 2,
+                                           'revision': revision[2], 'faults': specs[2]}))
+    dropped = []
+    assert apply_fault_state(msg, 2, agent.set_faults, lambda *a: dropped.append(a)) == 1
+    after = agent.allocator.allocate(v, 0.5)
+    assert not dropped and abs(after[0]) < 0.5 * abs(before[0])
+    assert abs(after[3]) > abs(before[3]) and np.allclose(after[1:3], after[4:6])
+    with pytest.raises(FaultSpecError):
+        apply_command('agent=2 channel=7 type=failure value=0.8', specs, revision,
+                      scenario.n_agents, 6)
+    assert np.allclose(agent.allocator.allocate(v, 0.5), after)
