@@ -139,10 +139,10 @@ def test_a_live_failure_command_moves_the_allocation():
     """
     A live failure command reaches the allocator: the other bank takes the axis.
 
-    Through the injector's state and the agent's fault-state reader. The path of a ROS run without the transport: ``apply_command`` (the injector), its
+    The path of a ROS run without the transport: ``apply_command`` (the injector), its
     JSON message (``fault_injector._publish``'s layout), ``apply_fault_state`` (the
-    agent), ``AgentCore.set_faults``. Failing case: the same command on a channel the
-    agent lacks is refused and the allocation is unchanged.
+    agent's fault-state reader), ``AgentCore.set_faults``. Failing case: the same command
+    on a channel the agent lacks is refused and the allocation is unchanged.
     """
     import json
     from types import SimpleNamespace
