@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ['RELATIVE', 'TOLERANCE', 'per_agent_rms', 'within_rule']
+__all__ = ['RELATIVE', 'TOLERANCE', 'per_agent_rms', 'rule_words', 'within_rule']
 
 #: The rule's relative part (of the offline RMS) and its default absolute part.
 RELATIVE = 0.10
@@ -23,6 +23,12 @@ def per_agent_rms(values: np.ndarray, window: np.ndarray) -> np.ndarray:
     """Return, per agent, the RMS over ``window`` of the norm of ``values[agent, tick, :]``."""
     norm = np.linalg.norm(np.asarray(values, dtype=float)[:, window], axis=2)
     return np.sqrt(np.nanmean(norm ** 2, axis=1))
+
+
+def rule_words(unit: str = '') -> str:
+    """Return how a report states the rule: 'within 10% + 0.02<unit> of the offline one'."""
+    return (f'within {RELATIVE:.0%} + {TOLERANCE:g}{unit} of the offline one '
+            '(`report/parity.py`)')
 
 
 def within_rule(ros, off, tol: float = TOLERANCE) -> bool:

@@ -134,11 +134,10 @@ def _spectrum_lines(scenario) -> list[str]:
 def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
     """Return the lines comparing the ROS runs with the offline ones (timing, parity)."""
     from ft_formation.report.bag import timing_verdict
-    from ft_formation.report.parity import per_agent_rms, RELATIVE, TOLERANCE, within_rule
+    from ft_formation.report.parity import per_agent_rms, rule_words, within_rule
     lines = ['## ROS against offline', '',
              "Real time from the agents' tick timing; parity: each follower's RMS of its "
-             f'position error after {ONSET:g} s within {RELATIVE:.0%} + {TOLERANCE:g} of the '
-             'offline one (`report/parity.py`).', '',
+             f'position error after {ONSET:g} s {rule_words()}.', '',
              '| variant | real time | parity | worst follower RMS, ROS / offline (m) | '
              'max abs of x_ros - x_offline |', '|---|---|---|---|---|']
     for variant, ros in bags.items():

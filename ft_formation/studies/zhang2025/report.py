@@ -256,14 +256,13 @@ def _ros_section(runs, ros, timing) -> list[str]:
                 'the variants fixed, printed and distributed_fixed_received, one node per '
                 "agent, at the scenarios' 200 Hz).", '']
     from ft_formation.report.bag import LATE_SHARE_LIMIT, timing_verdict
-    from ft_formation.report.parity import RELATIVE, TOLERANCE
+    from ft_formation.report.parity import rule_words
     lines = ['## Over ROS: parity with the offline engine', '',
              'Each variant run through `scripts/run_formation.sh`, one node per agent at 200 '
              "Hz (real time: the agents' own tick timing on `/diagnostics`, kept when at "
              f"most {LATE_SHARE_LIMIT:.0%} of ticks ran late). Parity: each follower's RMS of "
              'abs(P_i - P_id) '
-             f'on (10, end] over ROS within {RELATIVE:.0%} + {TOLERANCE:g} m of the offline '
-             'one (`report/parity.py`).', '',
+             f"on (10, end] over ROS {rule_words(' m')}.", '',
              '| variant | real time | RMS (10, end] per follower, ROS / offline (m) | '
              'parity | max abs(P_ros - P_offline) per follower (m) |', '|---|---|---|---|---|']
     for variant, trace in ros.items():
