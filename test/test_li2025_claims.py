@@ -94,6 +94,8 @@ def test_short_report_has_verdicts_and_the_lost_actuators(short_case):
     assert "| realised cost, each scheme's own J" in text
     assert '## Verdicts' in text and '| faults disturb (a) less than (b) |' in text
     assert 'agent 4 channel 3 from 5 s' in text and 'the other bank takes the axis' in text
+    assert "## The paper's gain: its integral cut at a horizon" in text
+    assert (out / 'integral_gain' / 'redundant_s1_proposed_integral_1s.yaml').exists()
 
 
 def test_ros_lines_apply_the_parity_rule(short_case):

@@ -25,6 +25,8 @@ Settings::
       input_map: [[...]]     # optional C (k x q): the model's B is B_v C, v acts by B_v
       degree_scaling: true   # the paper's (l_i + d_i) factor (false: 1)
       unshared_zero: [ax, jx]  # entries a neighbour of another type lacking them is 0 on
+      gain: riccati          # default; or {integral_horizon: T}: the paper's own gain,
+                             # its open-loop integral cut at T seconds (see below)
 
 Without ``input_map`` the law acts on the model's inputs directly (``B_v = B``): the
 "traditional optimal FTC" of the paper, whose weight is then ``R_u``.
@@ -33,7 +35,11 @@ Departures from the paper (notes_002 Sec. 4.5): its gain is the open-loop integr
 ``int_0^inf e^(A^T t) 2Q e^(A t) dt``, which DIVERGES for the nilpotent ``A`` of the
 integrator chains (its Frobenius norm is ~8.7e6 at 10 s and 9.4e8 at 20 s for Q = 50 I).
 We use the Riccati solution ``P`` instead (``lambda = 2 P e``), the LQR form its
-Hamiltonian of Eqs. (25)-(27) leads to. The gain check is the homogeneous-team one: for
+Hamiltonian of Eqs. (25)-(27) leads to. ``gain: {integral_horizon: T}`` runs the paper's
+gain as far as it exists: ``P_T = int_0^T e^(A^T t) Q e^(A t) dt`` (half the printed
+integral, whose factor 2 the law's 0.5 of Eq. (29) cancels), so that the report can show
+what it does (``studies/li2025/integral_gain.py``); the paper states no horizon. The gain
+check is the homogeneous-team one: for
 every eigenvalue ``mu`` of ``diag(c) H`` (``H``: the followers' in-degree Laplacian with
 the pinning on its diagonal, ``c`` the degrees) ``A - mu B_v K`` is Hurwitz.
 
@@ -46,6 +52,8 @@ Li, Li, Zhu, Zhang, Guo, J. Mar. Sci. Eng. 2025, 13(5), 878 (seed 002): Eqs. (19
 (consensus errors), (21)-(22) (costs), (23) and (27)-(29) (the law, signs restored),
 Theorem 1 and Lemmas 1-2 (the equivalence weight), Sec. 4 (Q, R per vehicle type).
 Harkegard and Glad, Automatica 41 (2005) 137-144 (LQ design and control allocation).
+Van Loan, IEEE Trans. Autom. Control 23 (1978) 395-404 (integrals of the matrix
+exponential).
 
 """
 
@@ -63,7 +71,7 @@ import numpy as np
 import scipy.linalg
 
 __all__ = ['LqrConsensus', 'LqrConsensusConfig', 'METHOD', 'equivalent_input_weight',
-           'printed_input_weight']
+           'open_loop_integral', 'printed_input_weight']
 
 #: Largest ``|B_v C - B|`` accepted for ``input_map``.
 INPUT_MAP_TOLERANCE = 1e-9
@@ -83,6 +91,32 @@ def equivalent_input_weight(C, w, R_v, pinv: bool = False) -> np.ndarray:
     M = C @ W @ C.T
     Minv = np.linalg.pinv(M) if pinv else np.linalg.inv(M)
     return np.linalg.inv(W) + C.T @ (R_v - Minv) @ C
+
+
+def open_loop_integral(A, Q, horizon: float) -> np.ndarray:
+    """
+    Return ``X(T) = int_0^T e^(A^T t) Q e^(A t) dt`` for ``T = horizon``.
+
+    On a short step ``h = T / 2^k`` (``|A| h <= 1``) Van Loan's exponential of ``[[-A^T,
+    Q], [0, A]] h`` holds ``e^(A h)`` in its lower right and ``e^(-A^T h) X(h)`` in its
+    upper right (Van Loan, IEEE TAC 23 (1978) 395-404, Theorem 1); then ``k`` doublings
+    ``X(2s) = X(s) + e^(A^T s) X(s) e^(A s)``. In one step over a long horizon the large
+    ``e^(-A^T T)`` of a stable ``A`` would swamp the result.
+    """
+    A, Q = np.asarray(A, float), np.asarray(Q, float)
+    n = A.shape[0]
+    T = float(horizon)
+    k = max(0, int(np.ceil(np.log2(max(T * np.abs(A).sum(axis=0).max(), 1.0)))))
+    h = T / 2 ** k
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:], M[n:, n:] = -A.T, Q, A
+    E = scipy.linalg.expm(M * h)
+    phi = E[n:, n:]
+    X = phi.T @ E[:n, n:]
+    for _ in range(k):
+        X = X + phi.T @ X @ phi
+        phi = phi @ phi
+    return (X + X.T) / 2
 
 
 def printed_input_weight(C, w, R_v) -> np.ndarray:
@@ -114,6 +148,17 @@ def _weight(value: Any, key: str, size: int, what: str) -> np.ndarray:
     return M
 
 
+def _horizon(value: Any, key: str) -> float | None:
+    """Read ``gain``: ``riccati`` (None) or ``{integral_horizon: T}`` with ``T > 0``."""
+    if value == 'riccati':
+        return None
+    if not isinstance(value, dict):
+        raise ConfigError(key, f"must be 'riccati' or {{integral_horizon: T}}, got {value!r}")
+    sec = fields.mapping(value, key, ('integral_horizon',), ('integral_horizon',))
+    return fields.real(sec['integral_horizon'], fields.join_key(key, 'integral_horizon'),
+                       lo=0.0, lo_open=True)
+
+
 def _follower_matrix(graph, n_agents: int) -> tuple[np.ndarray, list]:
     """Return ``H`` over the agents with in-neighbours, and those agents (0-based)."""
     followers = [i for i in range(n_agents) if graph.in_neighbours(i)]
@@ -130,7 +175,9 @@ def _follower_matrix(graph, n_agents: int) -> tuple[np.ndarray, list]:
 def read(section: Any, key: str, ctx) -> LqrConsensusConfig:
     """Validate the section, solve the Riccati equation, check the team's closed loop."""
     sec = fields.mapping(section or {}, key, ('type', 'Q', 'R', 'input_map',
-                                              'degree_scaling', 'unshared_zero'), ('Q', 'R'))
+                                              'degree_scaling', 'unshared_zero', 'gain'),
+                         ('Q', 'R'))
+    horizon = _horizon(sec.get('gain', 'riccati'), fields.join_key(key, 'gain'))
     ukey = fields.join_key(key, 'unshared_zero')
     unshared = tuple(fields.string(v, fields.join_key(ukey, k))
                      for k, v in enumerate(fields.sequence(sec.get('unshared_zero', []), ukey)))
@@ -149,13 +196,22 @@ def read(section: Any, key: str, ctx) -> LqrConsensusConfig:
         B_v = B
     Q = _weight(sec['Q'], fields.join_key(key, 'Q'), model.n, 'Q (n x n)')
     R = _weight(sec['R'], fields.join_key(key, 'R'), B_v.shape[1], 'R (k x k)')
-    try:
-        with np.errstate(over='raise', invalid='raise'):
-            K = lqr_gain(model.A, B_v, Q, R)
-            P = scipy.linalg.solve_continuous_are(np.asarray(model.A, float), B_v, Q, R)
-    except (GainError, np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
-        msg = ' '.join(str(exc).split())
-        raise ConfigError(fields.join_key(key, 'R'), f'no Riccati gain: {msg}') from None
+    if horizon is None:
+        try:
+            with np.errstate(over='raise', invalid='raise'):
+                K = lqr_gain(model.A, B_v, Q, R)
+                P = scipy.linalg.solve_continuous_are(np.asarray(model.A, float), B_v, Q, R)
+        except (GainError, np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            msg = ' '.join(str(exc).split())
+            raise ConfigError(fields.join_key(key, 'R'), f'no Riccati gain: {msg}') from None
+        source = "Riccati substitute (the paper's integral diverges)"
+    else:
+        P = open_loop_integral(model.A, Q, horizon)
+        if not np.all(np.isfinite(P)):
+            raise ConfigError(fields.join_key(key, 'gain'), f'the integral overflows at '
+                              f'integral_horizon {horizon:g} s')
+        K = np.linalg.solve(R, B_v.T @ P)
+        source = f"the paper's open-loop integral cut at {horizon:g} s"
     scaling = fields.boolean(sec.get('degree_scaling', True),
                              fields.join_key(key, 'degree_scaling'))
     degrees = np.ones((len(ctx.graphs), ctx.n_agents))
@@ -175,7 +231,7 @@ def read(section: Any, key: str, ctx) -> LqrConsensusConfig:
                           f'max Re eig(A - mu B_v K) = {worst:.4g} >= 0 (is every follower '
                           'reached from the leader?)')
     check = {'K': K.tolist(), 'max_real_eig': worst, 'degrees': degrees.tolist(),
-             'gain': "Riccati substitute (the paper's integral diverges)"}
+             'gain': source}
     return LqrConsensusConfig(kind='lqr_consensus', gains_source='scenario', check=check,
                               K=fields.frozen(K), P=fields.frozen(P), B_v=fields.frozen(B_v),
                               degrees=fields.frozen(degrees),

@@ -38,6 +38,7 @@ from ft_formation.core.allocators.fault_weighted_qp import weighted_pseudo_inver
 from ft_formation.core.controllers.lqr_consensus import (
     equivalent_input_weight, printed_input_weight)
 from ft_formation.core.engine import simulate
+from ft_formation.studies.li2025 import integral_gain
 from ft_formation.studies.li2025.claims import claim_rows, FACTOR, outages
 from ft_formation.studies.li2025.figures import (
     figure_actuators, figure_errors, figure_space, figure_states)
@@ -229,10 +230,13 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
                         paper_case == 'scenario1' and 'traditional' in numbers) + ['']
     lines += _outage_lines(case, next(iter(variants.values())))
     lines += _spectrum_lines(next(iter(variants.values())))
+    first = next(iter(variants))
+    proposed = variants[first]
+    lines += integral_gain.section_lines(proposed.name.removeprefix('li2025_'), proposed,
+                                         numbers[first], out, progress)
     lines += ['## Errata, computed', ''] + errata_rows() + ['']
     lines += ['## Figures', '', f'![states]({figure_states(traces, out)})', '',
               f'![errors]({figure_errors(traces, out)})', '']
-    first = next(iter(variants))
     lines += [f'![space]({figure_space(*traces[first], out)})', '']
     fig = figure_actuators(*traces[first], out)
     if fig:

@@ -225,18 +225,18 @@ def _type_block(name: str, kind: str, components, A, B, extra: str = '') -> str:
             f'      observer: {{type: none}}\n')
 
 
-def _law(kind: str, typ: str, banks: int, k: int) -> str:
+def _law(kind: str, typ: str, banks: int, k: int, gain: str = '') -> str:
     q_w, r_v, r_u = WEIGHTS[typ]
     m = banks * k
     C = np.hstack([np.eye(k)] * banks)
     if kind.endswith('traditional'):
         ctrl = (f'      controller: {{type: lqr_consensus, Q: {q_w:g}, R: {r_u:g}'
-                f'{_unshared(typ)}}}\n')
+                f'{_unshared(typ)}{gain}}}\n')
         alloc = '      allocator: {type: direct}\n'
         return ctrl + alloc
     input_map = '' if banks == 1 else f', input_map: {_flow(C)}'
     ctrl = (f'      controller: {{type: lqr_consensus, Q: {q_w:g}, R: {r_v:g}{input_map}'
-            f'{_unshared(typ)}}}\n')
+            f'{_unshared(typ)}{gain}}}\n')
     aware = 'true' if kind.endswith('proposed') else 'false'
     outage = 'true' if kind.endswith('proposed') else 'false'
     alloc = (f'      allocator:\n        type: fault_weighted_qp\n'
@@ -255,16 +255,35 @@ def _flow(M: np.ndarray) -> str:
     return '[' + ', '.join('[' + ', '.join(str(int(x)) for x in row) + ']' for row in M) + ']'
 
 
-def scenario_text(name: str) -> str:
-    """Return the YAML text of variant ``name``."""
+#: The title's note when the law runs the paper's own (cut) gain integral.
+HORIZON_TITLE = (
+    "\n#\n# GAIN: THE PAPER'S OPEN-LOOP INTEGRAL CUT AT {T:g} s (gain: {{integral_horizon: "
+    '{T:g}}}), not\n# the Riccati substitute the Law line below describes: written by '
+    'studies/li2025/\n# integral_gain.py to show what the gain of the paper does (it states '
+    'no horizon; the\n# integral diverges as the horizon grows).')
+
+
+def scenario_text(name: str, horizon: float | None = None) -> str:
+    """
+    Return the YAML text of variant ``name``.
+
+    ``horizon``: run the paper's gain integral cut at that many seconds instead of the
+    Riccati gain (``lqr_consensus`` ``gain: {integral_horizon: T}``; the report's
+    variants, not committed files).
+    """
     title, kind, fault_case, *rest = VARIANTS[name]
     cross = rest[0] if rest else 1.0
     if cross != 1.0:
         title += WEAK_TITLE.format(w=cross)
+    gain = ''
+    if horizon is not None:
+        title += HORIZON_TITLE.format(T=horizon)
+        gain = f', gain: {{integral_horizon: {horizon:g}}}'
     banks = 2 if kind.startswith('redundant') else 1
     out = [HEADER.format(title=title, onset=ONSET, allocation=ALLOCATION_TEXT[kind],
                          duration=DURATION, rate=RATE)]
-    out.append(f'name: li2025_{name}\n')
+    suffix = '' if horizon is None else f'_integral{horizon:g}'.replace('.', 'p')
+    out.append(f'name: li2025_{name}{suffix}\n')
     out.append(f'description: >-\n  Seed 002, {title}\nduration: {DURATION:g}\nrate: {RATE:g}\n'
                'seed: 2\n\nagents:\n  types:\n')
     A12, B12 = chain_model(4, 3)
@@ -279,7 +298,7 @@ def scenario_text(name: str) -> str:
     for typ, A, B, comps, k, extra in types:
         C = np.hstack([np.eye(k)] * banks)
         out.append(_type_block(typ, kind, comps, A, B @ C, extra))
-        out.append(_law(kind, typ, banks, k))
+        out.append(_law(kind, typ, banks, k, gain))
     members = [m.rstrip('0123456789') for m in MEMBERS]
     out.append(f'  members: [{", ".join(members)}]\n  initial_states:\n')
     for m in MEMBERS:

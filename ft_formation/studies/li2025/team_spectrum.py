@@ -15,7 +15,10 @@ follower's model on the follower's components, attitude 0). That is exactly the 
 ``core/controllers/lqr_consensus.py`` as the agents pair their payloads by name: the
 matrix is built from the scenario's own types, gains, degrees and graph. Its slowest
 eigenvalue is the rate at which the team reaches the leader (``test/test_li2025.py``
-runs the matrix exponential against the engine's fault-free run).
+runs the matrix exponential against the engine's fault-free run). A run samples this
+loop (commands held over a period, ``e_i`` one period old): :func:`sampled_radius` is
+that loop's spectral radius, which a large gain can push above 1 while the continuous
+loop stays stable.
 
 References
 ----------
@@ -26,14 +29,15 @@ Li, Li, Zhu, Zhang, Guo, J. Mar. Sci. Eng. 2025, 13(5), 878 (seed 002): Eqs. (19
 
 from __future__ import annotations
 
+from ft_formation.core.plant import zoh_discretise
 import numpy as np
 
-__all__ = ['follower_matrix', 'slowest_poles']
+__all__ = ['follower_matrix', 'follower_parts', 'sampled_radius', 'slowest_poles']
 
 
-def follower_matrix(scenario, mode: int = 0) -> tuple[np.ndarray, list]:
+def follower_parts(scenario, mode: int = 0) -> tuple[np.ndarray, np.ndarray, list]:
     """
-    Return ``(M, blocks)``: ``xi' = M xi`` over the followers, and their state blocks.
+    Return ``(A, F, blocks)``: ``xi' = A xi + B_v v`` with the law ``B_v v = -F xi``.
 
     ``blocks`` lists ``(agent index, components, offset)`` in the order of ``xi``.
     """
@@ -47,13 +51,13 @@ def follower_matrix(scenario, mode: int = 0) -> tuple[np.ndarray, list]:
         blocks.append((a, comps, offset))
         offset += len(comps)
     where = {a: (comps, off) for a, comps, off in blocks}
-    M = np.zeros((offset, offset))
+    A, F = np.zeros((offset, offset)), np.zeros((offset, offset))
     for a, comps, off in blocks:
         kind = scenario.agent_type(a)
         config = kind.controller
         n = len(comps)
         rows = slice(off, off + n)
-        M[rows, rows] += np.asarray(kind.model.A, dtype=float)
+        A[rows, rows] = np.asarray(kind.model.A, dtype=float)
         G = np.zeros((n, offset))           # e_a = G @ xi
         for j, w in graph.in_neighbours(a):
             if j == leader:
@@ -68,8 +72,40 @@ def follower_matrix(scenario, mode: int = 0) -> tuple[np.ndarray, list]:
                     G[r, off + r] += w
         c = float(np.asarray(config.degrees)[mode, a])
         gain = np.asarray(config.B_v, dtype=float) @ np.asarray(config.K, dtype=float)
-        M[rows, :] -= c * gain @ G
-    return M, blocks
+        F[rows, :] = c * gain @ G
+    return A, F, blocks
+
+
+def follower_matrix(scenario, mode: int = 0) -> tuple[np.ndarray, list]:
+    """
+    Return ``(M, blocks)``: ``xi' = M xi`` over the followers, and their state blocks.
+
+    ``blocks`` lists ``(agent index, components, offset)`` in the order of ``xi``.
+    """
+    A, F, blocks = follower_parts(scenario, mode)
+    return A - F, blocks
+
+
+def sampled_radius(scenario, mode: int = 0) -> float:
+    """
+    Return the spectral radius of the team's loop as a run samples it (below 1: stable).
+
+    A run holds each command over the period ``dt`` (zero-order hold), and an agent forms
+    ``e_i`` from its neighbours' samples of the previous period, each paired with its own
+    payload AT THAT SAMPLE'S STAMP (``core/agent.py``; a sample stamped ``t`` is usable
+    from ``t + dt`` on, ``core/engine.py``). So the whole of ``e_i`` is one period old,
+    and with ``z_k = [xi_k; xi_(k-1)]``::
+
+        z_(k+1) = [[Phi, -Gamma], [I, 0]] z_k,   Phi = e^(A dt), Gamma = int_0^dt e^(A s) ds F
+
+    (``plant.zoh_discretise``). A gain whose continuous loop is stable can fail here: the
+    paper's gain integral at long horizons (``integral_gain.py``).
+    """
+    A, F, _ = follower_parts(scenario, mode)
+    phi, (gamma,) = zoh_discretise(A, [F], scenario.dt)
+    n = A.shape[0]
+    step = np.block([[phi, -gamma], [np.eye(n), np.zeros((n, n))]])
+    return float(np.abs(np.linalg.eigvals(step)).max())
 
 
 def slowest_poles(scenario, count: int = 3, mode: int = 0) -> list[complex]:
