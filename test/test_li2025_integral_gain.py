@@ -102,6 +102,8 @@ def test_the_law_runs_the_cut_integral(tmp_path):
     ({'integral_horizon': -2}, '> 0'),
     ({'integral_horizon': 'soon'}, 'expected a number'),
     ({'horizon': 1.0}, 'horizon'),
+    ({'integral_horizon': 1e5}, 'not stable with the integral cut at 100000 s'),
+    ({'integral_horizon': 1e300}, 'overflows'),
     ([1.0], "must be 'riccati'")])
 def test_a_bad_gain_is_one_line_naming_the_key(tmp_path, gain, words):
     data = yaml.safe_load((STUDY / 'weak_s1_proposed.yaml').read_text())
@@ -162,3 +164,28 @@ def test_the_section_says_what_the_scan_found(tmp_path):
     assert 'From T = 2 s on the gain no longer runs at 100 Hz' in text
     assert '| integral to 2 s (first unstable horizon) | not settled | - | - | 4.6' in text
     assert (tmp_path / 'integral_gain' / 'weak_s1_proposed_integral_1.75s.yaml').exists()
+
+
+_GAIN_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-5, 5), st.floats(allow_nan=True),
+    st.text(max_size=12), st.lists(st.floats(0, 3), max_size=3),
+    st.fixed_dictionaries({'integral_horizon': st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True), st.integers(-3, 10**6),
+        st.text(max_size=6))}),
+    st.dictionaries(st.text(max_size=8), st.floats(0, 3), max_size=2))
+
+
+@settings(max_examples=25, deadline=None)
+@given(gain=_GAIN_VALUES)
+def test_fuzzed_gain_loads_or_is_one_line(tmp_path_factory, gain):
+    """Any ``gain`` value: the scenario loads, or one ConfigError naming ``gain``."""
+    data = yaml.safe_load((STUDY / 'redundant_s1_proposed.yaml').read_text())
+    data['agents']['types']['usv']['controller']['gain'] = gain
+    path = tmp_path_factory.mktemp('fuzz') / 'gain.yaml'
+    path.write_text(yaml.safe_dump(data))
+    try:
+        config = load_scenario(path).agent_type(4).controller
+    except ConfigError as err:
+        assert 'usv.controller.gain' in str(err) and '\n' not in str(err), str(err)
+    else:
+        assert np.all(np.isfinite(config.K))

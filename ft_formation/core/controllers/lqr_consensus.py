@@ -113,10 +113,11 @@ def open_loop_integral(A, Q, horizon: float) -> np.ndarray:
     E = scipy.linalg.expm(M * h)
     phi = E[n:, n:]
     X = phi.T @ E[:n, n:]
-    for _ in range(k):
-        X = X + phi.T @ X @ phi
-        phi = phi @ phi
-    return (X + X.T) / 2
+    with np.errstate(over='ignore', invalid='ignore'):     # the caller checks finiteness
+        for _ in range(k):
+            X = X + phi.T @ X @ phi
+            phi = phi @ phi
+        return (X + X.T) / 2
 
 
 def printed_input_weight(C, w, R_v) -> np.ndarray:
@@ -226,6 +227,10 @@ def read(section: Any, key: str, ctx) -> LqrConsensusConfig:
         mus = np.linalg.eigvals(np.diag(degrees[m, followers]) @ H)
         for mu in mus:
             worst = max(worst, float(np.linalg.eigvals(model.A - mu * B_v @ K).real.max()))
+    if worst >= 0.0 and horizon is not None:
+        raise ConfigError(fields.join_key(key, 'gain'), 'the team closed loop is not stable '
+                          f'with the integral cut at {horizon:g} s: max Re eig(A - mu B_v K) '
+                          f'= {worst:.4g} >= 0')
     if worst >= 0.0:
         raise ConfigError(fields.join_key(key, 'R'), 'the team closed loop is not stable: '
                           f'max Re eig(A - mu B_v K) = {worst:.4g} >= 0 (is every follower '
