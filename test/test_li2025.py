@@ -117,6 +117,7 @@ def test_the_redundant_team_over_ros_as_offline(tmp_path):
     """
     from ft_formation.core.engine import with_duration
     from ft_formation.report.bag import scenario_trace_from_bag
+    from ft_formation.report.parity import same_samples_share
     path = HERE / 'redundant_s1_proposed.yaml'
     out = tmp_path / 'ros'
     proc = subprocess.run(['bash', str(REPO / 'scripts' / 'run_formation.sh'), '--scenario',
@@ -134,3 +135,6 @@ def test_the_redundant_team_over_ros_as_offline(tmp_path):
     assert np.all(np.abs(err_ros.mean(axis=1) - err_off.mean(axis=1))
                   <= 0.10 * err_off.mean(axis=1) + 0.05)
     assert 'alloc.slack' in ros.extra
+    # the samples the agents used are the engine's (before agents held samples of a
+    # tick they had not run yet, 13 % were one period newer: 87 %)
+    assert same_samples_share(ros, offline) >= 0.97

@@ -104,12 +104,20 @@ def test_ros_lines_apply_the_parity_rule(short_case):
     off = simulate(scenario)
     moved = dataclasses.replace(off, x=off.x.copy())
     moved.x[3][np.asarray(off.t) > 5.0, 0] += 20.0
+    # agent 2 used its neighbours' samples of the same tick (one period newer): 1 of 9
+    newer = [dict(d) if d else d for d in off.used_stamp]
+    newer[1] = {j: stamps + scenario.dt for j, stamps in newer[1].items()}
+    moved = dataclasses.replace(moved, used_stamp=newer)
     timing = {'proposed': {'fell_behind': False, 'late_fraction': 0.0,
                            'worst_lateness_s': 0.002}}
     same = _ros_lines({'proposed': (scenario, off)}, {'proposed': off}, timing)
     other = _ros_lines({'proposed': (scenario, off)}, {'proposed': moved}, {})
     assert '| proposed | kept (0.0% of ticks late, worst 2.0 ms) | yes |' in '\n'.join(same)
     assert '| proposed | no timing recorded | no |' in '\n'.join(other)
+    assert '| 100.00% |' in same[-2] and '| 100.00% |' not in other[-2], (same, other)
+    uses = [np.isfinite(s).sum() for d in off.used_stamp if d for s in d.values()]
+    share = 1 - sum(np.isfinite(s).sum() for s in off.used_stamp[1].values()) / sum(uses)
+    assert other[-2].endswith(f'| {share:.2%} |'), other[-2]
 
 
 def test_realised_cost_is_each_schemes_own_objective():

@@ -63,3 +63,19 @@ def test_missing_or_non_finite_values_fail_the_rule():
     assert not within_rule([None, 2.0], [1.0, 2.0])
     assert not within_rule([np.nan, 2.0], [1.0, 2.0])
     assert not within_rule([1.0, 2.0], [1.0, np.inf])
+
+
+def test_same_samples_share_counts_the_uses_made_alike():
+    """Offline uses stamps 0..8 at ticks 1..9; ROS one newer at 2 ticks, none at 1."""
+    from types import SimpleNamespace
+    from ft_formation.report.parity import same_samples_share
+    offline = np.r_[np.nan, np.arange(9) * 0.01]
+    ros = offline.copy()
+    ros[3] = 0.03               # the same-tick sample: not the engine's
+    ros[5] = 0.05
+    ros[7] = np.nan             # nothing used
+    off = SimpleNamespace(used_stamp=[None, {1: offline}])
+    assert same_samples_share(SimpleNamespace(used_stamp=[None, {1: offline}]), off) == 1.0
+    assert same_samples_share(SimpleNamespace(used_stamp=[None, {1: ros}]), off) == 6 / 9
+    assert same_samples_share(SimpleNamespace(used_stamp=[None, {}]), off) == 0.0
+    assert same_samples_share(off, SimpleNamespace(used_stamp=[None, {}])) is None

@@ -75,6 +75,7 @@ def _share(trace) -> tuple[np.ndarray, np.ndarray]:
 
 def test_live_failure_command_moves_the_allocation_over_dds(tmp_path):
     from ft_formation.report.bag import scenario_trace_from_bag
+    from ft_formation.report.parity import same_samples_share
     env = isolated_ros_env()
     path = _two_agent_scenario(tmp_path, [])
     out = tmp_path / 'run'
@@ -118,6 +119,7 @@ def test_live_failure_command_moves_the_allocation_over_dds(tmp_path):
     assert np.allclose(t_off, t)
     window = t > 1.0
     assert np.nanmax(np.abs(share[window] - share_off[window])) < 1e-3
+    assert same_samples_share(ros, offline) >= 0.97
     gap = np.abs(ros.x[1, window, :3] - offline.x[1, window, :3])
     scale = np.abs(offline.x[1, window, :3]).max()
     assert gap.max() <= 1e-3 * scale, (gap.max(), scale)     # measured 0.004 m of 65 m

@@ -20,6 +20,7 @@ observer update so that the observer sees the same samples the controller uses.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 from ft_formation import schemas
@@ -31,6 +32,10 @@ from ft_formation.core.registry import lookup
 from ft_formation.core.scenario.agent_types import to_state
 from ft_formation.core.vehicle_core import replace_faults, VehicleCore
 import numpy as np
+
+#: Most neighbour samples an agent holds for ticks it has not run yet (``receive``):
+#: beyond it the agent is stalled and the oldest are offered at once.
+EARLY_HOLD_LIMIT = 256
 
 
 @dataclass
@@ -173,6 +178,8 @@ class AgentCore:
         self._labels: dict[tuple, list] = {}
         self.tick = 0
         self._fresh = False     # the next tick re-initialises the observer (rejoin)
+        # Samples of ticks this agent has not run yet, held until it has (receive()).
+        self._early: deque = deque()
 
     # ----------------------------------------------------------------- inputs
     def set_mode(self, mode: int) -> None:
@@ -259,11 +266,41 @@ class AgentCore:
         and a link that becomes active again holds ``x_j(t - tau)`` at once, as in seed
         000's model (every neighbour value in use is ``x_j(t - tau(t))``, ``tau <=
         tau_bar``), instead of the last sample it got before it went inactive.
+
+        A sample of a tick this agent has not run yet (``seq >= tick``) is held and
+        offered when that tick has run: a sample stamped ``t`` is usable from ``t + dt``
+        on, whatever the order in which the agents ran (as in ``core/engine.py``).
         """
         if sender == self.index or sender not in self.links:
             return False
-        self.links[sender].offer(float(stamp), int(seq), np.asarray(payload, dtype=float))
+        sample = (sender, float(stamp), int(seq), np.asarray(payload, dtype=float))
+        if sample[2] >= self.tick:
+            # A sample of tick k used at tick k would make the result depend on which
+            # agent ran first; the offline engine delivers it after every agent has run
+            # tick k (core/engine.py), so it waits for the next decide() here too. Over
+            # ROS it happens whenever a neighbour's tick-k sample arrives before this
+            # agent's own tick-k timer call (13 % of the uses in a li2025 run).
+            self._early.append(sample)
+            while len(self._early) > EARLY_HOLD_LIMIT:       # a stalled agent: no hold
+                self._offer(*self._early.popleft())
+            return True
+        self._offer(*sample)
         return True
+
+    def _offer(self, sender: int, stamp: float, seq: int, payload: np.ndarray) -> None:
+        self.links[sender].offer(stamp, seq, payload)
+
+    def _release_early(self, tick: int) -> None:
+        """Offer the held samples of the ticks before ``tick`` to their links."""
+        if not self._early:
+            return
+        keep = deque()
+        for sample in self._early:
+            if sample[2] < tick:
+                self._offer(*sample)
+            else:
+                keep.append(sample)
+        self._early = keep
 
     def offer_state(self, sender: int, stamp: float, x) -> bool:
         """
@@ -317,6 +354,7 @@ class AgentCore:
             self._u_prev = np.asarray(u_applied, dtype=float)
         k = self.tick
         t = k * self.dt
+        self._release_early(k)             # after a rejoin that moved the tick on
         for j in self._idle:
             self.links[j].advance(t)
         samples = [(j, a_ij, self.links[j].latest(t)) for j, a_ij in self._active]
@@ -364,6 +402,7 @@ class AgentCore:
         self.controller.advance(inp, consensus)
         self._u_prev = u_cmd if bypass is None else u_cmd + bypass
         self.tick = k + 1
+        self._release_early(self.tick)     # tick k has run: its samples may be used
         alloc = self.allocator.telemetry() if self._alloc_names else ()
         return Decision(k, t, self.mode, payload, u_cmd, bypass, x_hat, f_hat, inp.h, inp.r,
                         coupling, used, alloc)

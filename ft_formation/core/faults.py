@@ -521,7 +521,7 @@ class FailureMatrixEntry(ChannelFault):
             if not (math.isfinite(r) and 0.0 <= r <= 1.0):
                 raise FaultSpecError(
                     'value', f'failure rho must be in [0, 1] (0 healthy, 1 outage); '
-                    f'{self.value!r} is {r!r} at t={float(t):.4g}')
+                    f'{self.value!r} is {r:.4g} at t={float(t):.4g}')
 
     def loss(self, t: float) -> float:
         """Return ``rho(t)``, clipped into ``[0, 1]`` (warned once) beyond the checked times."""

@@ -4,15 +4,18 @@ The ROS-vs-offline parity rule, in one place (integration tests, benchmarks, rep
 A run over ROS and the offline engine's run of the same scenario agree when each
 agent's RMS over a window of ``|e_i(t)|`` (the formation error, or another per-agent
 vector) is within 10 % + ``tol`` of the offline one. Over ROS a neighbour's sample may
-arrive a period later or earlier than offline (real delivery times), so the two runs
-differ by a little, never by a different behaviour.
+arrive too late for the tick the offline engine uses it at (real delivery times; never
+too early: an agent holds a sample of a tick it has not run yet, ``core/agent.py``), so
+the two runs may differ by a little, never by a different behaviour.
+:func:`same_samples_share` measures how often the two used the same samples.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ['RELATIVE', 'TOLERANCE', 'per_agent_rms', 'rule_words', 'within_rule']
+__all__ = ['RELATIVE', 'TOLERANCE', 'per_agent_rms', 'rule_words', 'same_samples_share',
+           'within_rule']
 
 #: The rule's relative part (of the offline RMS) and its default absolute part.
 RELATIVE = 0.10
@@ -46,3 +49,23 @@ def within_rule(ros, off, tol: float = TOLERANCE) -> bool:
         if abs(r - o) > RELATIVE * o + tol:
             return False
     return True
+
+
+def same_samples_share(ros, off) -> float | None:
+    """
+    Return the share of the offline run's neighbour-sample uses that ROS made alike.
+
+    A use is one (agent, neighbour, tick) at which the offline trace used a sample
+    (``Trace.used_stamp``); ROS made it alike when it used the sample of the same stamp
+    at that tick. None when the offline run used no samples (or the traces have none).
+    """
+    same = total = 0
+    for ours, theirs in zip(ros.used_stamp or (), off.used_stamp or ()):
+        for j, stamps in (theirs or {}).items():
+            offline = np.asarray(stamps, dtype=float)
+            used = np.isfinite(offline)
+            mine = np.asarray((ours or {}).get(j, np.full(offline.shape, np.nan)), float)
+            n = min(len(mine), len(offline))
+            total += int(used.sum())
+            same += int(np.sum(used[:n] & (mine[:n] == offline[:n])))
+    return same / total if total else None

@@ -34,12 +34,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ft_formation.core.allocators.fault_weighted_qp import weighted_pseudo_inverse
-from ft_formation.core.controllers.lqr_consensus import (
-    equivalent_input_weight, printed_input_weight)
 from ft_formation.core.engine import simulate
 from ft_formation.studies.li2025 import integral_gain
 from ft_formation.studies.li2025.claims import claim_rows, FACTOR, outages
+from ft_formation.studies.li2025.errata import errata_rows
 from ft_formation.studies.li2025.figures import (
     figure_actuators, figure_errors, figure_space, figure_states)
 from ft_formation.studies.li2025.metrics import (  # noqa: F401 (their names, re-exported)
@@ -57,36 +55,6 @@ PAPER_PEAKS = {
 }
 PAPER_COUNTS = {'x': (1, 4), 'y': (1, 3), 'vx': (1, 4), 'vy': (1, 3)}
 NO_FTC_VX_PEAK = 15.0
-
-
-def errata_rows() -> list[str]:
-    """Return the errata, computed: the printed C collapses, the printed weight fails."""
-    C = np.vstack([np.eye(3), np.zeros((3, 3))])
-    w = np.array([1.001, 0.501, 0.001])
-    W = np.diag(w)
-    alloc = W @ C.T @ np.linalg.pinv(C @ W @ C.T) @ C
-    R_u = equivalent_input_weight(C, w, 40.0 * np.eye(6), pinv=True)
-    C2 = np.hstack([np.eye(3), np.eye(3)])
-    w2 = np.r_[w, np.full(3, 1.001)]
-    R_v = 40.0 * np.eye(3)
-    good = np.linalg.inv(equivalent_input_weight(C2, w2, R_v))
-    bad = np.linalg.inv(printed_input_weight(C2, w2, R_v))
-    lemma = np.linalg.inv(R_v)
-    return [
-        '| check | value |', '|---|---|',
-        f'| printed C = [I; 0], rho = (0, 0.5, 1): max abs of W C^T (C W C^T)^+ C - I | '
-        f'{np.abs(alloc - np.eye(3)).max():.2e} (the allocation is the identity) |',
-        f'| same: R_u = W^-1 + C^T (R_v - (C W C^T)^+) C | diag {np.diag(R_u).round(6)} = '
-        '[R_v]_11, whatever the fault |',
-        f'| C = [I I]: max abs of C R_u^-1 C^T - R_v^-1, corrected R_u | '
-        f'{np.abs(C2 @ good @ C2.T - lemma).max():.2e} |',
-        f'| C = [I I]: max abs of C R_u^-1 C^T - R_v^-1, R_u as printed | '
-        f'{np.abs(C2 @ bad @ C2.T - lemma).max():.2e} (Lemma 1 fails) |',
-        f'| C = [I I], rho_2 = 0.5: share of actuator 2 in W C^T (C W C^T)^-1 | '
-        f'{weighted_pseudo_inverse(C2, w2)[1, 1]:.4f} (0.5 when healthy) |',
-        f'| C = [I I], rho_3 = 1 (outage): share of actuator 3 | '
-        f'{weighted_pseudo_inverse(C2, w2)[2, 2]:.2e} |',
-    ]
 
 
 def _fmt(value, spec='.3g') -> str:
@@ -135,12 +103,15 @@ def _spectrum_lines(scenario) -> list[str]:
 def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
     """Return the lines comparing the ROS runs with the offline ones (timing, parity)."""
     from ft_formation.report.bag import timing_verdict
-    from ft_formation.report.parity import per_agent_rms, rule_words, within_rule
+    from ft_formation.report.parity import (
+        per_agent_rms, rule_words, same_samples_share, within_rule)
     lines = ['## ROS against offline', '',
              "Real time from the agents' tick timing; parity: each follower's RMS of its "
-             f'position error after {ONSET:g} s {rule_words()}.', '',
+             f'position error after {ONSET:g} s {rule_words()}. Samples alike: the share '
+             "of the offline run's neighbour-sample uses at which the ROS agent used the "
+             'same sample (a sample that came too late for its tick is not).', '',
              '| variant | real time | parity | worst follower RMS, ROS / offline (m) | '
-             'max abs of x_ros - x_offline |', '|---|---|---|---|---|']
+             'max abs of x_ros - x_offline | samples alike |', '|---|---|---|---|---|---|']
     for variant, ros in bags.items():
         scenario, off = traces[variant]
         after = np.asarray(off.t) >= ONSET
@@ -152,8 +123,13 @@ def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
         diff = np.nanmax(np.abs(np.asarray(ros.x) - np.asarray(off.x)))
         lines.append(f'| {variant} | {timing_verdict(timing.get(variant))} | '
                      f"{'yes' if within_rule(ours, theirs) else 'no'} | "
-                     f'{ours[worst]:.3g} / {theirs[worst]:.3g} | {diff:.3g} |')
+                     f'{ours[worst]:.3g} / {theirs[worst]:.3g} | {diff:.3g} | '
+                     f'{_share(same_samples_share(ros, off))} |')
     return lines + ['']
+
+
+def _share(value) -> str:
+    return 'n/a' if value is None else f'{value:.2%}'
 
 
 def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
