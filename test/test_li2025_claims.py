@@ -95,6 +95,9 @@ def test_short_report_has_verdicts_and_the_lost_actuators(short_case):
     assert '## Verdicts' in text and '| faults disturb (a) less than (b) |' in text
     assert 'agent 4 channel 3 from 5 s' in text and 'the other bank takes the axis' in text
     assert "## The paper's gain: its integral cut at a horizon" in text
+    # ln(67.3 m / 1 m) / 0.094: the team's slowest mode, not the homogeneous rate (10.5 s)
+    assert ('Table 1 (67.3 m), the slowest mode alone needs about 44.8 s to reach the 1 m '
+            'band (10.5 s at the homogeneous rate)') in text
     assert (out / 'integral_gain' / 'redundant_s1_proposed_integral_1s.yaml').exists()
 
 

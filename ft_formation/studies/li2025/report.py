@@ -79,8 +79,15 @@ def _outage_lines(case: str, scenario) -> list[str]:
             'are where the schemes can differ.', '']
 
 
-def _spectrum_lines(scenario) -> list[str]:
-    """Return the team's slowest closed-loop poles beside the homogeneous gain check."""
+def _spectrum_lines(scenario, trace) -> list[str]:
+    """
+    Return the team's slowest closed-loop poles beside the homogeneous gain check.
+
+    With them, how long the slowest mode takes to shrink Table 1's largest initial
+    position error ``e_0`` into the settling band: ``ln(e_0 / band) / |Re lambda|`` (an
+    estimate: it ignores the other modes and any transient growth), against the paper's
+    "agreement at 5-7 s" (notes_002 Sec. 7.2).
+    """
     from ft_formation.studies.li2025.team_spectrum import slowest_poles
     poles = slowest_poles(scenario)
     checks = {scenario.agent_type(a).name: scenario.agent_type(a).controller.check
@@ -89,6 +96,16 @@ def _spectrum_lines(scenario) -> list[str]:
     slow = poles[0]
     text = ', '.join(f'{p.real:.3f} {"+-" if p.imag > 1e-9 else ""}'
                      f'{abs(p.imag):.3f}j' if p.imag > 1e-9 else f'{p.real:.3f}' for p in poles)
+    errs = errors(scenario, trace)
+    e0 = float(np.nanmax(np.sqrt(np.nansum(
+        np.stack([errs[c][:, 0] ** 2 for c in ('x', 'y', 'z')]), axis=0))))
+
+    def decay(rate):
+        return np.log(e0 / SETTLE_THRESHOLD) / abs(rate) if rate < 0 else float('inf')
+    estimate = (f' From the largest initial position error of Table 1 ({e0:.3g} m), the '
+                f'slowest mode alone needs about {decay(slow.real):.1f} s to reach the '
+                f'{SETTLE_THRESHOLD:g} m band ({decay(homogeneous):.1f} s at the homogeneous '
+                'rate); the paper shows agreement at 5-7 s.')
     return ['## The team closed loop (fault-free, linear, continuous time)', '',
             "The slowest eigenvalues of the followers' errors against the leader, the whole "
             'heterogeneous team with its own cross-type pairing '
@@ -97,7 +114,7 @@ def _spectrum_lines(scenario) -> list[str]:
             f'(each type alone against its Laplacian) gives {homogeneous:.3f}'
             + (': it does not see the coupling between types (the USV neighbour read at zero '
                'attitude drags the team; the case weak1 weighs those edges 0.1).'
-               if slow.real > homogeneous + SPECTRUM_GAP else '.'), '']
+               if slow.real > homogeneous + SPECTRUM_GAP else '.') + estimate, '']
 
 
 def _ros_lines(traces: dict, bags: dict, timing: dict) -> list[str]:
@@ -205,8 +222,8 @@ def write_report(case: str, variants: dict, out: Path, command: str, bags=None,
     lines += claim_rows(numbers, PAPER_PEAKS[paper_case], PAPER_COUNTS, NO_FTC_VX_PEAK,
                         paper_case == 'scenario1' and 'traditional' in numbers) + ['']
     lines += _outage_lines(case, next(iter(variants.values())))
-    lines += _spectrum_lines(next(iter(variants.values())))
     first = next(iter(variants))
+    lines += _spectrum_lines(*traces[first])
     proposed = variants[first]
     lines += integral_gain.section_lines(proposed.name.removeprefix('li2025_'), proposed,
                                          numbers[first], out, progress)
