@@ -38,10 +38,11 @@ We use the Riccati solution ``P`` instead (``lambda = 2 P e``), the LQR form its
 Hamiltonian of Eqs. (25)-(27) leads to. ``gain: {integral_horizon: T}`` runs the paper's
 gain as far as it exists: ``P_T = int_0^T e^(A^T t) Q e^(A t) dt`` (half the printed
 integral, whose factor 2 the law's 0.5 of Eq. (29) cancels), so that the report can show
-what it does (``studies/li2025/integral_gain.py``); the paper states no horizon. The gain
-check is the homogeneous-team one: for
-every eigenvalue ``mu`` of ``diag(c) H`` (``H``: the followers' in-degree Laplacian with
-the pinning on its diagonal, ``c`` the degrees) ``A - mu B_v K`` is Hurwitz.
+what it does (``studies/li2025/integral_gain.py``); the paper states no horizon.
+
+The gain check is the homogeneous-team one: for every eigenvalue ``mu`` of ``diag(c) H``
+(``H``: the followers' in-degree Laplacian with the pinning on its diagonal, ``c`` the
+degrees) ``A - mu B_v K`` is Hurwitz.
 
 :func:`equivalent_input_weight` is the weight of Theorem 1 in its corrected form; the
 printed one (:func:`printed_input_weight`) fails Lemma 1 (``test/test_lqr_consensus.py``).

@@ -127,7 +127,8 @@ def section_lines(variant: str, riccati, riccati_numbers: dict, out: Path,
              '{integral_horizon: T}`, `studies/li2025/integral_gain.py`). Per horizon: the '
              "UAV's ||Pi_T||_F (Q = 50 I), its gain on the x chain (p, v, a, j), the "
              "team's slowest continuous pole, and the spectral radius of the loop at "
-             f'{1.0 / riccati.dt:g} Hz as a run samples it (above 1 the run diverges).', '',
+             f'{1.0 / riccati.dt:g} Hz as a run samples it (linear and fault-free; above 1 '
+             'the run diverges).', '',
              '| gain | UAV norm of Pi_T | UAV K on (x, vx, ax, jx) | slowest pole | '
              'sampled radius |', '|---|---|---|---|---|']
     for r in rows:
