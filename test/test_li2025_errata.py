@@ -13,23 +13,12 @@ from ft_formation.core.faults import fault_from_spec, FaultSpecError
 from ft_formation.studies.li2025.errata import errata_rows, followers_laplacian, printed_entries
 import numpy as np
 import pytest
-
-#: notes_002 Sec. 5.2, signs restored (UAV1-3, USV1-3, UUV1-3).
-NOTES_L = np.array([
-    [3, -1, -1, -1, 0, 0, 0, 0, 0],
-    [-1, 3, -1, 0, -1, 0, 0, 0, 0],
-    [-1, -1, 3, 0, 0, -1, 0, 0, 0],
-    [-1, 0, 0, 4, -1, -1, -1, 0, 0],
-    [0, -1, 0, -1, 4, -1, 0, -1, 0],
-    [0, 0, -1, -1, -1, 4, 0, 0, -1],
-    [0, 0, 0, -1, 0, 0, 3, -1, -1],
-    [0, 0, 0, 0, -1, 0, -1, 3, -1],
-    [0, 0, 0, 0, 0, -1, -1, -1, 3]], dtype=float)
+from test_li2025_team_spectrum import NOTES_LAPLACIAN
 
 
 def test_the_restored_laplacian_agrees_and_the_printed_one_does_not():
     L, pin = followers_laplacian()
-    assert np.array_equal(L, NOTES_L)
+    assert np.array_equal(L, NOTES_LAPLACIAN)
     assert np.array_equal(np.diag(pin), [1, 0, 0, 1, 0, 0, 1, 0, 0])
     ones = np.ones(9)
     assert np.allclose(np.linalg.solve(L + pin, pin @ ones), 1.0, atol=1e-12)

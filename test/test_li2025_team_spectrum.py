@@ -77,8 +77,13 @@ def test_the_slow_common_mode_and_the_weak_reading():
     assert strong.imag == pytest.approx(0.277, abs=2e-3)
     weak = slowest_poles(_load('weak1'))[0]
     assert weak.real < -0.35
-    assert 'does not see the coupling' in '\n'.join(_spectrum_lines(_load('redundant1')))
-    assert 'does not see' not in '\n'.join(_spectrum_lines(_load('weak1')))
+
+    def lines(case):
+        scenario = _load(case)
+        return '\n'.join(_spectrum_lines(scenario, simulate(with_duration(scenario, 0.05))))
+
+    assert 'does not see the coupling' in lines('redundant1')
+    assert 'does not see' not in lines('weak1')
 
 
 #: notes_002 Sec. 5.2, signs restored: the followers' Laplacian (UAV1-3, USV1-3, UUV1-3).
