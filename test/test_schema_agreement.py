@@ -136,9 +136,18 @@ def test_publishers_use_the_schema_topic_type_and_qos(tmp_path):
             graphs = load_scenario(EXAMPLE1).graphs
             sources = {j + 1 for g in graphs for j, _ in g.in_neighbours(0)}
             assert sources and sources != {2, 3, 4}
-            counts = {j: node.count_subscribers(schemas.topic('agent_output', j))
-                      for j in (2, 3, 4)}
-            assert counts == {j: int(j in sources) for j in (2, 3, 4)}, (counts, sources)
+            expected = {j: int(j in sources) for j in (2, 3, 4)}
+            # Discovery of the agent's subscriptions may lag that of its publishers (a CI
+            # run saw no subscriber yet): poll, then judge. A subscription to a wrong
+            # source still fails after the wait.
+            deadline = time.monotonic() + 15
+            while True:
+                counts = {j: node.count_subscribers(schemas.topic('agent_output', j))
+                          for j in (2, 3, 4)}
+                if counts == expected or time.monotonic() > deadline:
+                    break
+                time.sleep(0.2)
+            assert counts == expected, (counts, sources)
             for name, infos in seen.items():
                 spec = schemas.load_schema(name)
                 for info in infos:
