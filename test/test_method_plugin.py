@@ -112,7 +112,12 @@ def test_the_plugin_runs_over_ros_as_offline(tmp_path):
     timing = json.loads((out / 'summary.json').read_text())['timing']
     assert set(timing['per_agent']) == {str(i) for i in range(1, 7)}
     assert timing['fell_behind'] == (timing['late_fraction'] > 0.01)
-    assert all(a['ticks'] >= 0.98 * n_ticks for a in timing['per_agent'].values())
+    # An agent's timing comes with its diagnostics, once a second: its last report may
+    # precede its last tick by up to a second (a CI run: 477 of 501 ticks). An agent that
+    # stopped earlier than that, or counted ticks twice, fails.
+    per_second = int(round(1.0 / scenario.dt))
+    assert all(n_ticks - per_second - 1 <= a['ticks'] <= n_ticks
+               for a in timing['per_agent'].values()), timing['per_agent']
 
 
 @pytest.mark.ros
