@@ -166,6 +166,17 @@ def test_unknown_key(tmp_path, where, key):
     _fails(_write(tmp_path, data), key, 'unknown key; expected one of')
 
 
+@pytest.mark.parametrize('name', ['\n', 'a\nb', ' x', 'tab\t', ''])
+def test_an_unknown_key_with_control_characters_is_shown_quoted_on_one_line(tmp_path, name):
+    """A key that is a line break put one into the error (found by a fuzzer): now quoted."""
+    data = _data()
+    data['links'][name] = 1
+    with pytest.raises(ConfigError) as info:
+        load_scenario(_write(tmp_path, data))
+    text = str(info.value)
+    assert '\n' not in text and f'links.{name!r}' in text and 'unknown key' in text, text
+
+
 def test_non_finite_value(tmp_path):
     """Check a .nan matrix entry is reported with its position."""
     text = DEFAULT.read_text().replace('A: [[0, 1, 0, 0],', 'A: [[0, .nan, 0, 0],', 1)

@@ -87,7 +87,10 @@ def mapping(value: Any, key: str, allowed: Sequence[str],
         if not isinstance(name, str):
             raise ConfigError(join_key(key, str(name)), 'keys must be strings')
         if name not in allowed:
-            raise ConfigError(join_key(key, name),
+            # A key with a line break or other control character is shown quoted, so
+            # that the error stays one line (found by a fuzzer: a key '\n').
+            shown = name if name.isprintable() and name.strip() == name and name else repr(name)
+            raise ConfigError(join_key(key, shown),
                               f'unknown key; expected one of {", ".join(allowed)}')
     for name in required:
         if name not in value:

@@ -32,12 +32,10 @@ from __future__ import annotations
 from pathlib import Path
 import warnings
 
-from ft_formation.core.controllers.lqr_consensus import open_loop_integral
 from ft_formation.core.engine import simulate, with_duration
 from ft_formation.core.scenario import load_scenario
 from ft_formation.studies.li2025.metrics import metrics_of
-from ft_formation.studies.li2025.scenarios_source import (
-    chain_model, scenario_text, WEIGHTS)
+from ft_formation.studies.li2025.scenarios_source import scenario_text
 from ft_formation.studies.li2025.team_spectrum import sampled_radius, slowest_poles
 import numpy as np
 
@@ -55,23 +53,15 @@ def horizon_scenario(variant: str, horizon: float, directory: Path) -> Path:
     return path
 
 
-def _uav_numbers(horizon: float) -> tuple[float, np.ndarray]:
-    """Return ``||Pi_T||_F`` of the UAV type and its x-chain gain ``K_T``."""
-    q_w, r_v, _ = WEIGHTS['uav']
-    A, B = chain_model(4, 3)
-    P = open_loop_integral(A, q_w * np.eye(A.shape[0]), horizon)
-    K = (B.T @ P) / r_v
-    return float(np.linalg.norm(2.0 * P)), K[0, 0::3]
-
-
 def scan(variant: str, directory: Path, horizons=HORIZONS) -> list[dict]:
     """Return one row per horizon: ``T, frobenius, K_x, slowest, radius, path``."""
     rows = []
     for T in horizons:
         path = horizon_scenario(variant, T, directory)
         scenario = load_scenario(path)
-        frob, K_x = _uav_numbers(T)
-        rows.append({'T': T, 'frobenius': frob, 'K_x': K_x,
+        uav = scenario.agent_type(1).controller        # agent 2, UAV1: its P is P_T
+        rows.append({'T': T, 'frobenius': float(np.linalg.norm(2.0 * np.asarray(uav.P))),
+                     'K_x': np.asarray(uav.K)[0, 0::3],
                      'slowest': slowest_poles(scenario, 1)[0],
                      'radius': sampled_radius(scenario), 'path': path})
     return rows
